@@ -1,0 +1,206 @@
+"""GrouPS, Group Factor Policy Search (Luck et al., AAAI 2016): the optimiser around ``vb``."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from groupps.algorithms import vb
+from groupps.algorithms.base import Optimizer
+from groupps.features import check_features
+from groupps.grouping import Grouping, as_grouping
+from groupps.weighting import WeightTotal, best_rollouts
+
+Array = NDArray[np.float64]
+
+PROFILES: dict[str, dict[str, Any]] = {
+    "paper": dict(
+        latent_dim=6,
+        initial_variance=10**1.5,
+        a_tau=1000.0,
+        b_tau=1000.0,
+        a_alpha=1.0,
+        b_alpha=1.0,
+        prior_variance=100.0,
+        resize=1.5,
+        inner_iterations=20,
+        tol=None,
+        weight_total="one",
+    ),
+    "default": dict(
+        latent_dim=6,
+        initial_variance=0.35,
+        a_tau=10.0,
+        b_tau=10.0,
+        a_alpha=1.0,
+        b_alpha=1.0,
+        prior_variance=100.0,
+        resize=1.0,
+        inner_iterations=20,
+        tol=1e-6,
+        weight_total="kept",
+    ),
+}
+"""Hyperparameter sets: ``paper`` as published; ``default`` as chosen here (see the README)."""
+
+
+def profile(name: str) -> dict[str, Any]:
+    """The keyword arguments of :class:`GrouPS` for the profile ``name``."""
+    try:
+        return dict(PROFILES[name])
+    except KeyError:
+        raise ValueError(f"unknown profile {name!r}; known: {', '.join(PROFILES)}") from None
+
+
+class GrouPS(Optimizer):
+    """Group Factor Policy Search.
+
+    A rollout runs the controller ``W Z + M + E`` (D, p): ``Z`` (K, p) has N(0, 1) entries and
+    group m's rows of ``E`` have N(0, 1/tau_m) entries. :meth:`tell` keeps the best ``keep``
+    rollouts, fits the weighted group factor model to their actions by Variational Bayes
+    (:mod:`groupps.algorithms.vb`) starting from the current parameters, and sets
+    ``M = E[M]``, ``W = resize E[W]``, ``tau = E[tau] / resize``, ``alpha = E[alpha]``.
+
+    Parameters
+    ----------
+    features : (T, p) time features of the task
+    groups : a partition of the D action dimensions (a Grouping or lists of indices)
+    latent_dim : K, the number of factors
+    population_size : H, rollouts per :meth:`ask`
+    keep : rollouts used for the update, the best by return
+    initial_variance : variance of every entry of E at the start (1/tau); W starts with
+        N(0, initial_variance / K) entries, so the latent part has the same variance
+    a_tau, b_tau : Gamma prior (shape, rate) on each group's noise precision tau_m
+    a_alpha, b_alpha : Gamma prior on the ARD precisions alpha_mk of W
+    prior_variance : sigma^2, variance of the prior on M around the previous M
+    resize : c in W <- c E[W], tau <- E[tau] / c after every update (paper: 1.5)
+    inner_iterations : maximum VB sweeps per update (paper: 20)
+    tol : stop the sweeps when the ELBO rises by at most ``tol * max(1, |ELBO|)``; None runs all
+    weight_total : ``"one"``: weights of the kept rollouts sum to 1 (paper Eq. 27);
+        ``"kept"``: each kept rollout counts as a full observation
+    seed : all randomness (initial W and the exploration) comes from it
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from groupps import GrouPS, gaussian_time_features
+    >>> phi = gaussian_time_features(20, np.linspace(0, 21, 6), 3.0)       # (T=20, p=6)
+    >>> target = np.linspace(-1, 1, 3)[:, None] * np.ones(6)               # (D=3, p=6)
+    >>> opt = GrouPS(phi, [[0, 1], [2]], latent_dim=2, seed=1)
+    >>> for _ in range(30):
+    ...     k = opt.ask()                                                  # (30, 3, 6)
+    ...     opt.tell(k, np.exp(-((k - target) ** 2).sum(axis=(1, 2))))
+    >>> bool(((opt.mean - target) ** 2).sum() < 0.2 * (target**2).sum())
+    True
+    """
+
+    def __init__(
+        self,
+        features: ArrayLike,
+        groups: Grouping | Sequence[Sequence[int]],
+        *,
+        latent_dim: int = 6,
+        population_size: int = 30,
+        keep: int = 15,
+        initial_variance: float = PROFILES["default"]["initial_variance"],
+        a_tau: float = PROFILES["default"]["a_tau"],
+        b_tau: float = PROFILES["default"]["b_tau"],
+        a_alpha: float = 1.0,
+        b_alpha: float = 1.0,
+        prior_variance: float = 100.0,
+        resize: float = PROFILES["default"]["resize"],
+        inner_iterations: int = 20,
+        tol: float | None = PROFILES["default"]["tol"],
+        weight_total: WeightTotal = PROFILES["default"]["weight_total"],
+        seed: int | np.random.SeedSequence | np.random.Generator | None = None,
+    ) -> None:
+        grouping = as_grouping(groups)
+        phi = np.asarray(features, dtype=np.float64)
+        if phi.ndim != 2:
+            raise ValueError(f"features must have shape (T, p), got {phi.shape}")
+        phi = check_features(phi, phi.shape[1])
+        super().__init__(grouping.action_dim, phi.shape[1], population_size, seed)
+        if int(latent_dim) != latent_dim or latent_dim < 1:
+            raise ValueError(f"latent_dim must be an integer >= 1, got {latent_dim}")
+        if int(keep) != keep or not 1 <= keep <= population_size:
+            raise ValueError(f"keep must be an integer in 1..population_size={population_size}, got {keep}")
+        if not (np.isfinite(initial_variance) and initial_variance > 0):
+            raise ValueError(f"initial_variance must be finite and > 0, got {initial_variance}")
+        if not (np.isfinite(resize) and resize > 0):
+            raise ValueError(f"resize must be finite and > 0, got {resize}")
+        if weight_total not in ("one", "kept"):
+            raise ValueError(f"weight_total must be 'one' or 'kept', got {weight_total!r}")
+        self.features = phi
+        self.grouping = grouping
+        self.latent_dim = int(latent_dim)
+        self.keep = int(keep)
+        self.resize = float(resize)
+        self.inner_iterations = int(inner_iterations)
+        self.tol = tol
+        self.weight_total: WeightTotal = weight_total
+        # Validated here, so that bad hyperparameters fail before the first rollout.
+        self._hyper = dict(sigma2=prior_variance, a_alpha=a_alpha, b_alpha=b_alpha, a_tau=a_tau, b_tau=b_tau)
+        vb.Priors(np.zeros(self.shape), **self._hyper)
+        g, k = grouping.n_groups, self.latent_dim
+        self.m: Array = np.zeros(self.shape)
+        self.w: Array = self.rng.standard_normal((self.action_dim, k)) * np.sqrt(initial_variance / k)
+        self.tau: Array = np.full(g, 1.0 / initial_variance)
+        self.alpha: Array = np.ones((g, k))
+        self.posterior: vb.GFAPosterior | None = None
+        """The variational posterior of the last update."""
+
+    @property
+    def mean(self) -> Array:
+        """M, the noise-free policy, shape (D, p)."""
+        return self.m.copy()
+
+    def ask(self) -> Array:
+        """H controllers ``W Z + M + E``, shape (H, D, p)."""
+        h, (d, p) = self.population_size, self.shape
+        z = self.rng.standard_normal((h, self.latent_dim, p))
+        noise_sd = 1.0 / np.sqrt(self.tau[self.grouping.group_of])
+        e = self.rng.standard_normal((h, d, p)) * noise_sd[:, None]
+        return self.w @ z + self.m + e
+
+    def tell(self, controllers: ArrayLike, returns: ArrayLike, features: ArrayLike | None = None) -> None:
+        """Update from controllers (H, D, p) and positive returns (H,); H >= keep.
+
+        ``features`` (H, T, p) override the time features for state-dependent features.
+        """
+        k, r = self._check_told(controllers, returns)
+        if k.shape[0] < self.keep:
+            raise ValueError(f"tell needs at least keep={self.keep} rollouts, got {k.shape[0]}")
+        index, weights = best_rollouts(r, self.keep, self.weight_total)
+        if features is None:
+            phi = self.features
+            actions = np.einsum("hdp,tp->htd", k[index], phi)
+        else:
+            phi = check_features(features, self.n_features, k.shape[0])
+            if phi.ndim != 3:
+                raise ValueError(f"features given to tell must have shape (H, T, p), got {phi.shape}")
+            phi = phi[index]
+            actions = np.einsum("hdp,htp->htd", k[index], phi)
+        data = vb.GFAData.build(actions, phi, weights, self.grouping)
+        priors = vb.Priors(self.m, **self._hyper)
+        post = vb.initial_posterior(data, self.m, self.w, self.tau, self.alpha, priors)
+        post = vb.fit_posterior(post, data, priors, max_sweeps=self.inner_iterations, tol=self.tol)
+        self.posterior = post
+        self.m = post.m_mean
+        self.w = self.resize * post.w_mean
+        self.tau = post.tau_mean / self.resize
+        self.alpha = post.alpha_mean
+        self.iteration += 1
+
+    def policy(self) -> dict[str, Array]:
+        """The current parameters: M (D, p), W (D, K), tau (G,), alpha (G, K), group_of (D,)."""
+        return {
+            "M": self.m.copy(),
+            "W": self.w.copy(),
+            "tau": self.tau.copy(),
+            "alpha": self.alpha.copy(),
+            "group_of": self.grouping.group_of,
+            "features": self.features.copy(),
+        }

@@ -1,0 +1,498 @@
+"""Weighted group factor analysis by Variational Bayes: the math of GrouPS as pure functions.
+
+The model (see docs in the README and ``groups-update-equations.md``), for rollout h, step t and
+group m of the action dimensions::
+
+    a_ht^(m) = W^(m) z_ht + M^(m) phi_ht + eps,   eps ~ N(0, (s_ht / tau_m) I),  s_ht = phi_ht . phi_ht
+    z_ht ~ N(0, s_ht I),   W^(m)_dk ~ N(0, 1 / alpha_mk),   alpha_mk ~ Gamma(a_alpha, b_alpha)
+    tau_m ~ Gamma(a_tau, b_tau),   row j of M ~ N(row j of M_prior, sigma2 I)
+
+Every likelihood term of rollout h (and the prior of its latent z_h) is multiplied by its weight
+omega_h. The mean-field posterior is q(M) q(W) q(Z) q(alpha) q(tau); each ``update_*`` function
+returns the coordinate-wise optimum of :func:`elbo` for its factor, the others held fixed.
+
+Gamma distributions are in the (shape, rate) parameterisation throughout.
+
+Shapes: N rollouts, T steps, D action dimensions, p features, K latent dimensions, G groups.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+from scipy.special import digamma, gammaln
+
+from groupps.features import check_features
+from groupps.grouping import Grouping, as_grouping
+
+Array = NDArray[np.float64]
+
+
+@dataclass(frozen=True)
+class Priors:
+    """Fixed hyperparameters of the model.
+
+    Attributes
+    ----------
+    m_prior : (D, p) mean of the prior on M (GrouPS: the previous policy's M)
+    sigma2 : variance of the prior on every entry of M
+    a_alpha, b_alpha : shape and rate of the Gamma prior on each alpha_mk
+    a_tau, b_tau : shape and rate of the Gamma prior on each tau_m
+    """
+
+    m_prior: Array
+    sigma2: float = 100.0
+    a_alpha: float = 1.0
+    b_alpha: float = 1.0
+    a_tau: float = 1000.0
+    b_tau: float = 1000.0
+
+    def __post_init__(self) -> None:
+        for name in ("sigma2", "a_alpha", "b_alpha", "a_tau", "b_tau"):
+            value = getattr(self, name)
+            if not (np.isfinite(value) and value > 0):
+                raise ValueError(f"{name} must be finite and > 0, got {value}")
+
+
+@dataclass(frozen=True)
+class GFAData:
+    """Weighted observations and the statistics every update reuses.
+
+    Build it with :meth:`GFAData.build`.
+
+    Attributes
+    ----------
+    actions : (N, T, D)
+    features : (N, T, p) (a broadcast view when the features are shared by all rollouts)
+    weights : (N,) omega_h
+    grouping : the partition of the D action dimensions
+    step_weight : (N, T) omega_h / s_ht
+    weighted_steps : T * sum_h omega_h, the weighted count of time steps
+    feature_gram : (p, p) sum_h omega_h sum_t phi_ht phi_ht^T / s_ht
+    log_2pi_s : sum_h omega_h sum_t log(2 pi s_ht)
+    membership : (G, D) one-hot matrix, membership[m, d] = 1 if dimension d is in group m
+    """
+
+    actions: Array
+    features: Array
+    weights: Array
+    grouping: Grouping
+    step_weight: Array
+    weighted_steps: float
+    feature_gram: Array
+    log_2pi_s: float
+    membership: Array
+
+    @classmethod
+    def build(
+        cls,
+        actions: ArrayLike,
+        features: ArrayLike,
+        weights: ArrayLike,
+        groups: Grouping | Sequence[Sequence[int]],
+    ) -> GFAData:
+        """Validate and precompute.
+
+        Parameters
+        ----------
+        actions : (N, T, D)
+        features : (T, p) shared by all rollouts, or (N, T, p)
+        weights : (N,) non-negative, finite, not all zero
+        groups : a :class:`~groupps.grouping.Grouping` or lists of action indices
+        """
+        a = np.asarray(actions, dtype=np.float64)
+        if a.ndim != 3:
+            raise ValueError(f"actions must have shape (N, T, D), got {a.shape}")
+        n, t, d = a.shape
+        if not np.all(np.isfinite(a)):
+            raise ValueError("actions contain non-finite values")
+        grouping = as_grouping(groups)
+        grouping.check_action_dim(d)
+        phi = np.asarray(features)
+        if phi.ndim not in (2, 3):
+            raise ValueError(f"features must have shape (T, p) or (N, T, p), got {phi.shape}")
+        phi = check_features(phi, phi.shape[-1], n)
+        if phi.shape[-2] != t:
+            raise ValueError(f"features have {phi.shape[-2]} steps, actions have {t}")
+        phi = np.broadcast_to(phi, (n, t, phi.shape[-1]))
+        w = np.asarray(weights, dtype=np.float64)
+        if w.shape != (n,):
+            raise ValueError(f"weights must have shape ({n},), got {w.shape}")
+        if not np.all(np.isfinite(w)) or np.any(w < 0) or not w.sum() > 0:
+            raise ValueError("weights must be finite, non-negative and not all zero")
+        s = np.einsum("ntp,ntp->nt", phi, phi)
+        step_weight = w[:, None] / s
+        membership = np.zeros((grouping.n_groups, d))
+        membership[grouping.group_of, np.arange(d)] = 1.0
+        return cls(
+            actions=a,
+            features=phi,
+            weights=w,
+            grouping=grouping,
+            step_weight=step_weight,
+            weighted_steps=float(t * w.sum()),
+            feature_gram=np.einsum("nt,ntp,ntq->pq", step_weight, phi, phi),
+            log_2pi_s=float(np.sum(w[:, None] * np.log(2 * np.pi * s))),
+            membership=membership,
+        )
+
+
+@dataclass(frozen=True)
+class GFAPosterior:
+    """The variational posterior.
+
+    Attributes
+    ----------
+    m_mean : (D, p) means of the rows of M
+    m_cov : (G, p, p) covariance of a row of M in group m (shared by the group's rows)
+    w_mean : (D, K) means of the rows of W
+    w_cov : (G, K, K) covariance of a row of W in group m
+    z_mean : (N, T, K) means of the latent variables
+    z_scale : (K, K) S, with Cov[z_ht] = s_ht S
+    alpha_shape : (G,), alpha_rate : (G, K) q(alpha_mk) = Gamma(shape_m, rate_mk)
+    tau_shape : (G,), tau_rate : (G,) q(tau_m) = Gamma(shape_m, rate_m)
+    elbo : the evidence lower bound after each sweep of the fit that produced this posterior
+    """
+
+    m_mean: Array
+    m_cov: Array
+    w_mean: Array
+    w_cov: Array
+    z_mean: Array
+    z_scale: Array
+    alpha_shape: Array
+    alpha_rate: Array
+    tau_shape: Array
+    tau_rate: Array
+    elbo: tuple[float, ...] = field(default=())
+
+    @property
+    def alpha_mean(self) -> Array:
+        """E[alpha], shape (G, K)."""
+        return self.alpha_shape[:, None] / self.alpha_rate
+
+    @property
+    def tau_mean(self) -> Array:
+        """E[tau], shape (G,)."""
+        return self.tau_shape / self.tau_rate
+
+    @property
+    def latent_dim(self) -> int:
+        """K."""
+        return self.w_mean.shape[1]
+
+
+def _spd_inverse(precision: Array) -> Array:
+    """Covariances from a stack of symmetric positive definite precisions, shape (..., n, n)."""
+    chol = np.linalg.cholesky(precision)
+    eye = np.broadcast_to(np.eye(precision.shape[-1]), precision.shape)
+    chol_inv = np.linalg.solve(chol, eye)
+    return np.swapaxes(chol_inv, -1, -2) @ chol_inv
+
+
+def _logdet(cov: Array) -> Array:
+    sign, logdet = np.linalg.slogdet(cov)
+    if np.any(sign <= 0):
+        raise np.linalg.LinAlgError("a covariance is not positive definite")
+    return logdet
+
+
+def _residual_of_mean(post: GFAPosterior, data: GFAData) -> Array:
+    """a_ht - E[M] phi_ht, shape (N, T, D)."""
+    return data.actions - np.einsum("ntp,dp->ntd", data.features, post.m_mean)
+
+
+def _latent_gram(post: GFAPosterior, data: GFAData) -> Array:
+    """sum_h omega_h sum_t E[z_ht z_ht^T] / s_ht, shape (K, K)."""
+    outer = np.einsum("nt,ntk,ntl->kl", data.step_weight, post.z_mean, post.z_mean)
+    return outer + data.weighted_steps * post.z_scale
+
+
+def _expected_wtw(post: GFAPosterior, data: GFAData) -> Array:
+    """E[W^(m)T W^(m)] for every group, shape (G, K, K)."""
+    sizes = data.grouping.sizes
+    outer = np.einsum("gd,dk,dl->gkl", data.membership, post.w_mean, post.w_mean)
+    return outer + sizes[:, None, None] * post.w_cov
+
+
+def initial_posterior(
+    data: GFAData,
+    m: ArrayLike,
+    w: ArrayLike,
+    tau: ArrayLike,
+    alpha: ArrayLike,
+    priors: Priors,
+) -> GFAPosterior:
+    """A posterior at a point: q(M), q(W) concentrated on ``m`` and ``w``, q(tau), q(alpha) with the
+    given means, and q(Z) from its update.
+
+    Parameters
+    ----------
+    m : (D, p), w : (D, K) (must not be all zero: W = 0 is a fixed point of the updates),
+    tau : (G,) positive, alpha : (G, K) positive
+    """
+    grouping = data.grouping
+    d, p = data.actions.shape[2], data.features.shape[2]
+    g = grouping.n_groups
+    m = np.asarray(m, dtype=np.float64)
+    w = np.asarray(w, dtype=np.float64)
+    tau = np.asarray(tau, dtype=np.float64)
+    alpha = np.asarray(alpha, dtype=np.float64)
+    if m.shape != (d, p):
+        raise ValueError(f"M must have shape ({d}, {p}), got {m.shape}")
+    if w.ndim != 2 or w.shape[0] != d or w.shape[1] < 1:
+        raise ValueError(f"W must have shape ({d}, K) with K >= 1, got {w.shape}")
+    k = w.shape[1]
+    if tau.shape != (g,) or not np.all(tau > 0):
+        raise ValueError(f"tau must have shape ({g},) and be > 0, got {tau!r}")
+    if alpha.shape != (g, k) or not np.all(alpha > 0):
+        raise ValueError(f"alpha must have shape ({g}, {k}) and be > 0")
+    alpha_shape = priors.a_alpha + grouping.sizes / 2.0
+    tau_shape = priors.a_tau + grouping.sizes * data.weighted_steps / 2.0
+    n, t = data.actions.shape[:2]
+    post = GFAPosterior(
+        m_mean=m,
+        m_cov=np.zeros((g, p, p)),
+        w_mean=w,
+        w_cov=np.zeros((g, k, k)),
+        z_mean=np.zeros((n, t, k)),
+        z_scale=np.eye(k),
+        alpha_shape=alpha_shape,
+        alpha_rate=alpha_shape[:, None] / alpha,
+        tau_shape=tau_shape,
+        tau_rate=tau_shape / tau,
+    )
+    return update_z(post, data, priors)
+
+
+def update_m(post: GFAPosterior, data: GFAData, priors: Priors) -> GFAPosterior:
+    """q(M): rows of group m ~ N(mu_j, Sigma_m) (paper Eqs. 16-18)."""
+    tau = post.tau_mean
+    p = data.features.shape[2]
+    precision = np.eye(p) / priors.sigma2 + tau[:, None, None] * data.feature_gram
+    cov = _spd_inverse(precision)
+    residual = data.actions - np.einsum("ntk,dk->ntd", post.z_mean, post.w_mean)
+    moment = np.einsum("nt,ntd,ntp->dp", data.step_weight, residual, data.features)
+    group_of = data.grouping.group_of
+    rhs = priors.m_prior / priors.sigma2 + tau[group_of, None] * moment
+    mean = np.einsum("dpq,dq->dp", cov[group_of], rhs)
+    return replace(post, m_mean=mean, m_cov=cov)
+
+
+def update_w(post: GFAPosterior, data: GFAData, priors: Priors) -> GFAPosterior:
+    """q(W): rows of group m ~ N(mu_j, Sigma_m) (paper Eqs. 19-21)."""
+    tau = post.tau_mean
+    k = post.latent_dim
+    alpha_diag = post.alpha_mean[:, :, None] * np.eye(k)
+    precision = alpha_diag + tau[:, None, None] * _latent_gram(post, data)
+    cov = _spd_inverse(precision)
+    residual = _residual_of_mean(post, data)
+    moment = np.einsum("nt,ntd,ntk->dk", data.step_weight, residual, post.z_mean)
+    group_of = data.grouping.group_of
+    mean = np.einsum("dkl,dl->dk", cov[group_of], tau[group_of, None] * moment)
+    return replace(post, w_mean=mean, w_cov=cov)
+
+
+def update_z(post: GFAPosterior, data: GFAData, priors: Priors) -> GFAPosterior:
+    """q(z_ht) = N(mu_ht, s_ht S); the rollout weights cancel (paper Eqs. 22-24)."""
+    tau = post.tau_mean
+    k = post.latent_dim
+    scale = _spd_inverse(np.eye(k) + np.einsum("g,gkl->kl", tau, _expected_wtw(post, data)))
+    tau_dim = tau[data.grouping.group_of]
+    mean = (_residual_of_mean(post, data) * tau_dim) @ post.w_mean @ scale
+    return replace(post, z_mean=mean, z_scale=scale)
+
+
+def update_alpha(post: GFAPosterior, data: GFAData, priors: Priors) -> GFAPosterior:
+    """q(alpha_mk) = Gamma(a_alpha + D_m / 2, b_alpha + E[w_k^(m)T w_k^(m)] / 2) (Eqs. 12-14)."""
+    sizes = data.grouping.sizes
+    sq_norm = data.membership @ post.w_mean**2 + sizes[:, None] * np.diagonal(post.w_cov, 0, 1, 2)
+    return replace(
+        post,
+        alpha_shape=priors.a_alpha + sizes / 2.0,
+        alpha_rate=priors.b_alpha + sq_norm / 2.0,
+    )
+
+
+def expected_squared_residual(post: GFAPosterior, data: GFAData) -> Array:
+    """b'_m = sum_h omega_h sum_t E|| a^(m) - W^(m) z - M^(m) phi ||^2 / s_ht under q, shape (G,).
+
+    With r = a - E[M] phi, the paper's expansion (Eq. 26) ``||r||^2 - 2 r^T E[W] E[z]
+    + tr(E[W^T W] E[z z^T]) + D_m phi^T Sigma^M_m phi`` is regrouped into non-negative terms::
+
+        ||r - E[W] E[z]||^2 + tr(E[W]^T E[W] Cov[z]) + D_m tr(Sigma^W_m E[z z^T]) + D_m phi^T Sigma^M_m phi
+
+    which is the same number but does not cancel catastrophically when W is large.
+    """
+    misfit = _residual_of_mean(post, data) - np.einsum("ntk,dk->ntd", post.z_mean, post.w_mean)
+    per_dim = np.einsum("nt,ntd->d", data.step_weight, misfit**2)
+    w_outer = np.einsum("gd,dk,dl->gkl", data.membership, post.w_mean, post.w_mean)
+    latent_cov = data.weighted_steps * np.einsum("gkl,kl->g", w_outer, post.z_scale)
+    w_cov = np.einsum("gkl,kl->g", post.w_cov, _latent_gram(post, data))
+    m_cov = np.einsum("gpq,pq->g", post.m_cov, data.feature_gram)
+    return data.membership @ per_dim + latent_cov + data.grouping.sizes * (w_cov + m_cov)
+
+
+def update_tau(post: GFAPosterior, data: GFAData, priors: Priors) -> GFAPosterior:
+    """q(tau_m) = Gamma(a_tau + D_m T sum(omega) / 2, b_tau + b'_m / 2) (paper Eq. 25)."""
+    return replace(
+        post,
+        tau_shape=priors.a_tau + data.grouping.sizes * data.weighted_steps / 2.0,
+        tau_rate=priors.b_tau + expected_squared_residual(post, data) / 2.0,
+    )
+
+
+def gamma_kl(shape: ArrayLike, rate: ArrayLike, prior_shape: float, prior_rate: float) -> Array:
+    """KL( Gamma(shape, rate) || Gamma(prior_shape, prior_rate) ), elementwise."""
+    a, b = np.asarray(shape, dtype=np.float64), np.asarray(rate, dtype=np.float64)
+    return (
+        (a - prior_shape) * digamma(a)
+        - gammaln(a)
+        + gammaln(prior_shape)
+        + prior_shape * (np.log(b) - np.log(prior_rate))
+        + a * (prior_rate - b) / b
+    )
+
+
+def elbo(post: GFAPosterior, data: GFAData, priors: Priors) -> float:
+    """The evidence lower bound of the weighted model under ``post``.
+
+    Every factor must be a proper distribution (covariances positive definite), which holds after
+    one sweep of updates from :func:`initial_posterior`.
+    """
+    sizes = data.grouping.sizes
+    k = post.latent_dim
+    p = data.features.shape[2]
+    tau_mean = post.tau_mean
+    log_tau = digamma(post.tau_shape) - np.log(post.tau_rate)
+    likelihood = np.sum(
+        -sizes / 2.0 * data.log_2pi_s
+        + sizes / 2.0 * data.weighted_steps * log_tau
+        - tau_mean / 2.0 * expected_squared_residual(post, data)
+    )
+    z_sq = np.einsum("nt,ntk,ntk->", data.step_weight, post.z_mean, post.z_mean)
+    latent = (
+        data.weighted_steps * (k / 2.0 - np.trace(post.z_scale) / 2.0 + _logdet(post.z_scale) / 2.0)
+        - z_sq / 2.0
+    )
+    m_dev = np.sum((post.m_mean - priors.m_prior) ** 2)
+    m_kl = 0.5 * np.sum(
+        sizes
+        * (
+            np.trace(post.m_cov, axis1=1, axis2=2) / priors.sigma2
+            - p
+            + p * np.log(priors.sigma2)
+            - _logdet(post.m_cov)
+        )
+    ) + m_dev / (2 * priors.sigma2)
+    alpha_mean = post.alpha_mean
+    log_alpha = digamma(post.alpha_shape)[:, None] - np.log(post.alpha_rate)
+    w_sq = data.membership @ post.w_mean**2 + sizes[:, None] * np.diagonal(post.w_cov, 0, 1, 2)
+    w_term = np.sum(
+        sizes / 2.0 * log_alpha.sum(axis=1)
+        - sizes * k / 2.0 * np.log(2 * np.pi)
+        - 0.5 * np.sum(alpha_mean * w_sq, axis=1)
+        + sizes * (k / 2.0 * np.log(2 * np.pi * np.e) + _logdet(post.w_cov) / 2.0)
+    )
+    alpha_kl = np.sum(gamma_kl(post.alpha_shape[:, None], post.alpha_rate, priors.a_alpha, priors.b_alpha))
+    tau_kl = np.sum(gamma_kl(post.tau_shape, post.tau_rate, priors.a_tau, priors.b_tau))
+    return float(likelihood + latent - m_kl + w_term - alpha_kl - tau_kl)
+
+
+UPDATES = (update_m, update_w, update_z, update_alpha, update_tau)
+"""One sweep, in the order of the paper's Algorithm 1."""
+
+
+def sweep(post: GFAPosterior, data: GFAData, priors: Priors) -> GFAPosterior:
+    """Update every factor once, in the order of :data:`UPDATES`."""
+    for update in UPDATES:
+        post = update(post, data, priors)
+    return post
+
+
+def fit_posterior(
+    post: GFAPosterior,
+    data: GFAData,
+    priors: Priors,
+    *,
+    max_sweeps: int = 20,
+    tol: float | None = 1e-6,
+) -> GFAPosterior:
+    """Sweep until ``max_sweeps`` or until the ELBO rises by at most ``tol * max(1, |ELBO|)``.
+
+    With ``tol=None`` exactly ``max_sweeps`` sweeps run and the ELBO is still recorded.
+    """
+    if max_sweeps < 1:
+        raise ValueError(f"max_sweeps must be >= 1, got {max_sweeps}")
+    if tol is not None and not tol >= 0:
+        raise ValueError(f"tol must be >= 0 or None, got {tol}")
+    history: list[float] = []
+    for _ in range(max_sweeps):
+        post = sweep(post, data, priors)
+        history.append(elbo(post, data, priors))
+        if (
+            tol is not None
+            and len(history) > 1
+            and history[-1] - history[-2] <= tol * max(1.0, abs(history[-1]))
+        ):
+            break
+    return replace(post, elbo=tuple(history))
+
+
+def fit_group_factor_analysis(
+    actions: ArrayLike,
+    features: ArrayLike,
+    weights: ArrayLike,
+    groups: Grouping | Sequence[Sequence[int]],
+    *,
+    latent_dim: int = 6,
+    sigma2: float = 100.0,
+    a_alpha: float = 1.0,
+    b_alpha: float = 1.0,
+    a_tau: float = 1.0,
+    b_tau: float = 1.0,
+    m_prior: ArrayLike | None = None,
+    max_sweeps: int = 200,
+    tol: float | None = 1e-8,
+    seed: int | np.random.Generator | None = 0,
+) -> GFAPosterior:
+    """Weighted group factor analysis of actions on features.
+
+    Fits ``a_ht^(m) = W^(m) z_ht + M^(m) phi_ht + noise`` by Variational Bayes, where rollout h's
+    terms count with weight ``weights[h]``. This is the inner loop of GrouPS on its own, for use on
+    your own data. Note that the prior on tau is weak by default here (shape = rate = 1), unlike the
+    paper's GrouPS setting.
+
+    Parameters
+    ----------
+    actions : (N, T, D)
+    features : (T, p) or (N, T, p)
+    weights : (N,) non-negative; use ones to count every rollout as a full observation
+    groups : a partition of the D action dimensions
+    latent_dim : K >= 1
+    sigma2, a_alpha, b_alpha, a_tau, b_tau : prior hyperparameters (see :class:`Priors`)
+    m_prior : (D, p) prior mean of M, zeros by default
+    max_sweeps, tol : stopping rule (see :func:`fit_posterior`)
+    seed : seeds the random initial W (entries N(0, 1/K))
+
+    Returns
+    -------
+    GFAPosterior
+        ``m_mean`` (D, p), ``w_mean`` (D, K), ``alpha_mean`` (G, K), ``tau_mean`` (G,), ``elbo``...
+    """
+    if int(latent_dim) != latent_dim or latent_dim < 1:
+        raise ValueError(f"latent_dim must be an integer >= 1, got {latent_dim}")
+    data = GFAData.build(actions, features, weights, groups)
+    d, p = data.actions.shape[2], data.features.shape[2]
+    m0 = np.zeros((d, p)) if m_prior is None else np.asarray(m_prior, dtype=np.float64)
+    if m0.shape != (d, p):
+        raise ValueError(f"m_prior must have shape ({d}, {p}), got {m0.shape}")
+    priors = Priors(m0, sigma2=sigma2, a_alpha=a_alpha, b_alpha=b_alpha, a_tau=a_tau, b_tau=b_tau)
+    rng = np.random.default_rng(seed)
+    w0 = rng.standard_normal((d, int(latent_dim))) / np.sqrt(latent_dim)
+    g = data.grouping.n_groups
+    post = initial_posterior(data, m0, w0, np.ones(g), np.ones((g, int(latent_dim))), priors)
+    return fit_posterior(post, data, priors, max_sweeps=max_sweeps, tol=tol)

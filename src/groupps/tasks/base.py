@@ -1,0 +1,48 @@
+"""The Task protocol: what an episodic task offers to the experiment runner."""
+
+from __future__ import annotations
+
+from typing import Protocol
+
+import numpy as np
+from numpy.typing import NDArray
+
+from groupps.grouping import Grouping
+
+
+class Task(Protocol):
+    """An episodic task driven by linear controllers ``a_t = K phi_t``.
+
+    Attributes
+    ----------
+    name : registry name
+    features : (T, p) time features the controllers act on
+    action_dim : D
+    joint_names : D labels of the action dimensions
+    groupings : named partitions of the action dimensions
+    metric : the name of the headline metric reported by :meth:`evaluate` (lower is better)
+    """
+
+    name: str
+    features: NDArray[np.float64]
+    action_dim: int
+    joint_names: tuple[str, ...]
+    groupings: dict[str, Grouping]
+    metric: str
+
+    def rollout(self, controllers: NDArray[np.float64]) -> NDArray[np.float64]:
+        """Positive returns of controllers (H, D, p), shape (H,)."""
+        ...
+
+    def evaluate(self, controller: NDArray[np.float64]) -> dict[str, float]:
+        """Metrics of one noise-free controller (D, p), including ``metric`` and ``"return"``."""
+        ...
+
+
+def grouping_of(task: Task, name: str) -> Grouping:
+    """The task's grouping called ``name``; ``ValueError`` listing the known names otherwise."""
+    try:
+        return task.groupings[name]
+    except KeyError:
+        known = ", ".join(task.groupings)
+        raise ValueError(f"unknown grouping {name!r} for task {task.name!r}; known: {known}") from None

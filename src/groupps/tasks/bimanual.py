@@ -1,0 +1,114 @@
+"""The planar bimanual reaching task of the paper's Fig. 3, vectorised over rollouts.
+
+Two planar arms of six unit links share the base (0, 0). The action is the 12 joint angles
+[1l..6l, 1r..6r], each relative to the previous link; the left arm's first link points along -x at
+zero angle, the right arm's along +x. Over T = 25 steps both tips follow goals on the circle of
+radius 4, from (-4, 0) and (4, 0) to (0, 4). Return (paper Eq. 28):
+``R = sum_t exp(-|eff_l - goal_l|) exp(-|eff_r - goal_r|)``; metric: the summed distance
+``sum_t |eff_l - goal_l| + |eff_r - goal_r|`` of the noise-free mean policy.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import NDArray
+
+from groupps.features import gaussian_time_features
+from groupps.grouping import Grouping
+
+Array = NDArray[np.float64]
+
+N_LINKS = 6
+N_STEPS = 25
+GOAL_RADIUS = 4.0
+
+
+def _named(groups: list[list[str]], joints: list[str], name: str) -> Grouping:
+    index = {j: i for i, j in enumerate(joints)}
+    return Grouping.from_lists([[index[j] for j in g] for g in groups], name)
+
+
+def _bimanual_groupings(joints: list[str]) -> dict[str, Grouping]:
+    left = [f"{i}l" for i in range(1, 7)]
+    right = [f"{i}r" for i in range(1, 7)]
+    spec = {
+        "one": [left + right],
+        "arms": [left, right],
+        "four": [left[:4], left[4:], right[:4], right[4:]],
+        "swap1": [left[:2], left[2:], right[:2], right[2:]],
+        "swap2": [left[0:2], left[2:4], left[4:6], right[0:2], right[2:4], right[4:6]],
+        "swap3": [left[:3], left[3:], right[:3], right[3:]],
+        "swap4": [["1l", "2l", "2r", "4l"], ["5l", "5r"], ["1r", "3l", "3r", "4r"], ["6l", "6r"]],
+        "swap5": [["1l", "6r", "2r", "4l"], ["3r", "6l"], ["1r", "3l", "5l", "4r"], ["5r", "2l"]],
+    }
+    return {name: _named(groups, joints, name) for name, groups in spec.items()}
+
+
+class BimanualReaching:
+    """The bimanual reaching task: 12 joints, 11 normalised Gaussian time features, T = 25."""
+
+    name = "bimanual"
+    metric = "summed_distance"
+
+    def __init__(self) -> None:
+        self.joint_names: tuple[str, ...] = tuple(
+            [f"{i}l" for i in range(1, 7)] + [f"{i}r" for i in range(1, 7)]
+        )
+        self.action_dim = len(self.joint_names)
+        self.features: Array = gaussian_time_features(N_STEPS, np.arange(-3.0, 28.0, 3.0), 3.0)
+        self.groupings = _bimanual_groupings(list(self.joint_names))
+        progress = np.arange(N_STEPS) / (N_STEPS - 1) * (np.pi / 2)
+        left = np.pi - progress
+        right = progress
+        self.goals: Array = GOAL_RADIUS * np.stack(
+            [np.stack([np.cos(left), np.sin(left)], -1), np.stack([np.cos(right), np.sin(right)], -1)],
+            axis=1,
+        )
+        """Goal positions, shape (T, 2 arms, 2 coordinates)."""
+
+    def end_effectors(self, actions: Array) -> Array:
+        """Tip positions of both arms.
+
+        Parameters
+        ----------
+        actions : (..., 12) joint angles
+
+        Returns
+        -------
+        ndarray, shape (..., 2 arms, 2 coordinates): left tip, then right tip
+        """
+        q = np.asarray(actions, dtype=np.float64)
+        if q.shape[-1] != self.action_dim:
+            raise ValueError(f"actions must have {self.action_dim} entries, got shape {q.shape}")
+        arms = q.reshape(*q.shape[:-1], 2, N_LINKS)
+        absolute = np.cumsum(arms, axis=-1) + np.array([np.pi, 0.0])[:, None]
+        return np.stack([np.cos(absolute).sum(-1), np.sin(absolute).sum(-1)], axis=-1)
+
+    def actions(self, controllers: Array) -> Array:
+        """Actions of controllers (H, D, p) at every step, shape (H, T, D)."""
+        k = np.asarray(controllers, dtype=np.float64)
+        expected = (self.action_dim, self.features.shape[1])
+        if k.ndim != 3 or k.shape[1:] != expected:
+            raise ValueError(f"controllers must have shape (H, {expected[0]}, {expected[1]}), got {k.shape}")
+        return np.einsum("hdp,tp->htd", k, self.features)
+
+    def distances(self, controllers: Array) -> Array:
+        """Distance of each tip to its goal, shape (H, T, 2 arms)."""
+        tips = self.end_effectors(self.actions(controllers))
+        return np.linalg.norm(tips - self.goals, axis=-1)
+
+    def rollout(self, controllers: Array) -> Array:
+        """Returns (paper Eq. 28) of controllers (H, D, p), shape (H,), each in (0, 25]."""
+        return np.exp(-self.distances(controllers).sum(-1)).sum(-1)
+
+    def summed_distance(self, controllers: Array) -> Array:
+        """Summed tip-to-goal distance of controllers (H, D, p), shape (H,)."""
+        return self.distances(controllers).sum(axis=(1, 2))
+
+    def evaluate(self, controller: Array) -> dict[str, float]:
+        """Summed distance and return of one noise-free controller (D, p)."""
+        k = np.asarray(controller, dtype=np.float64)[None]
+        return {
+            "summed_distance": float(self.summed_distance(k)[0]),
+            "return": float(self.rollout(k)[0]),
+        }

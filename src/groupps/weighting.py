@@ -1,0 +1,55 @@
+"""From returns to the kept rollouts and their weights."""
+
+from __future__ import annotations
+
+from typing import Literal
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+WeightTotal = Literal["one", "kept"]
+
+
+def check_returns(returns: ArrayLike, n_rollouts: int) -> NDArray[np.float64]:
+    """Validate returns: shape (H,), finite and strictly positive.
+
+    The weighted-likelihood methods treat a return as an (unnormalised) probability of success, so a
+    return must be positive; transform other rewards first (for example ``exp(beta (R - max R))``).
+    """
+    r = np.asarray(returns, dtype=np.float64)
+    if r.shape != (n_rollouts,):
+        raise ValueError(f"returns must have shape ({n_rollouts},), got {r.shape}")
+    if not np.all(np.isfinite(r)):
+        raise ValueError(f"returns must be finite; rollouts {np.flatnonzero(~np.isfinite(r))} are not")
+    if np.any(r <= 0):
+        raise ValueError(
+            f"returns must be > 0; rollouts {np.flatnonzero(r <= 0)} are not "
+            "(transform the reward, for example exp(beta * (R - max R)))"
+        )
+    return r
+
+
+def best_rollouts(
+    returns: NDArray[np.float64], keep: int, total: WeightTotal = "one"
+) -> tuple[NDArray[np.intp], NDArray[np.float64]]:
+    """The indices of the ``keep`` best rollouts and their likelihood weights.
+
+    The weight of kept rollout h is ``w_h = R_h / mean_kept(R)``; with ``total="one"`` it is divided
+    by the number kept, so all kept rollouts together count as one trajectory (the paper's sample
+    mean, Eq. 27); with ``total="kept"`` each counts as a full observation.
+
+    Returns
+    -------
+    index : ndarray of int, shape (keep,), best first
+    weights : ndarray, shape (keep,)
+    """
+    if not 1 <= keep <= returns.shape[0]:
+        raise ValueError(f"keep must be in 1..{returns.shape[0]}, got {keep}")
+    if total not in ("one", "kept"):
+        raise ValueError(f"total must be 'one' or 'kept', got {total!r}")
+    index = np.argsort(-returns, kind="stable")[:keep]
+    kept = returns[index]
+    weights = kept / kept.mean()
+    if total == "one":
+        weights = weights / keep
+    return index, weights
