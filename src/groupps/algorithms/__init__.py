@@ -1,6 +1,40 @@
-"""Optimisers behind the ask/tell protocol."""
+"""Optimisers behind the ask/tell protocol, and a registry to build them by name."""
 
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from groupps.algorithms import groups
 from groupps.algorithms.base import Optimizer
 from groupps.algorithms.groups import GrouPS
+from groupps.grouping import Grouping
 
-__all__ = ["GrouPS", "Optimizer"]
+ALGORITHMS: dict[str, Any] = {"groups": groups}
+"""Registry name -> module with ``PROFILES`` and ``build(features, grouping, **kwargs)``."""
+
+
+def make_optimizer(
+    name: str,
+    features: np.ndarray,
+    grouping: Grouping,
+    *,
+    profile: str = "default",
+    seed: int | np.random.SeedSequence | np.random.Generator | None = None,
+    **overrides: Any,
+) -> Optimizer:
+    """An optimiser by registry name, with a profile's hyperparameters and explicit overrides.
+
+    ``ValueError`` names an unknown algorithm or profile.
+    """
+    try:
+        module = ALGORITHMS[name]
+    except KeyError:
+        raise ValueError(f"unknown algorithm {name!r}; known: {', '.join(ALGORITHMS)}") from None
+    kwargs = module.profile(profile)
+    kwargs.update(overrides)
+    return module.build(features, grouping, seed=seed, **kwargs)
+
+
+__all__ = ["ALGORITHMS", "GrouPS", "Optimizer", "make_optimizer"]

@@ -204,3 +204,8 @@ class GrouPS(Optimizer):
             "group_of": self.grouping.group_of,
             "features": self.features.copy(),
         }
+
+
+def build(features: ArrayLike, grouping: Grouping, **kwargs: Any) -> GrouPS:
+    """Registry constructor (see :func:`groupps.algorithms.make_optimizer`)."""
+    return GrouPS(features, grouping, **kwargs)

@@ -1,0 +1,1 @@
+"""Experiments: single runs, sweeps over seeds, and their result files."""
