@@ -1,0 +1,120 @@
+import numpy as np
+import pytest
+
+from groupps import BimanualReaching, GrouPS
+from groupps.algorithms import make_optimizer
+from groupps.algorithms.groups import profile
+
+
+@pytest.fixture(scope="module")
+def task():
+    return BimanualReaching()
+
+
+def learn(task, iterations, seed=0, grouping="four", **kwargs):
+    opt = GrouPS(task.features, task.groupings[grouping], seed=seed, **kwargs)
+    for _ in range(iterations):
+        k = opt.ask()
+        opt.tell(k, task.rollout(k))
+    return opt
+
+
+def test_ask_shapes_and_the_exploration_variance(task):
+    opt = GrouPS(
+        task.features, task.groupings["four"], population_size=4000, keep=15, initial_variance=0.5, seed=1
+    )
+    k = opt.ask()
+    assert k.shape == (4000, 12, 11)
+    # E has variance 0.5 per entry; W Z adds sum_k W_dk^2 for row d.
+    expected = 0.5 + (opt.w**2).sum(axis=1)
+    np.testing.assert_allclose(k.var(axis=0).mean(axis=1), expected, rtol=0.06)
+
+
+def test_same_seed_same_numbers_and_other_seed_other_numbers(task):
+    a, b, c = learn(task, 5, seed=3), learn(task, 5, seed=3), learn(task, 5, seed=4)
+    np.testing.assert_array_equal(a.mean, b.mean)
+    np.testing.assert_array_equal(a.w, b.w)
+    assert not np.allclose(a.mean, c.mean)
+
+
+def test_default_profile_learns_the_bimanual_task(task):
+    start = task.evaluate(np.zeros((12, 11)))["summed_distance"]
+    finals = [task.evaluate(learn(task, 40, seed=s).mean)["summed_distance"] for s in range(3)]
+    assert start > 216
+    assert np.mean(finals) < 0.6 * start
+
+
+def test_paper_profile_reproduces_the_divergence_of_w(task):
+    """With resize 1.5 the fit returns most of W and the resize multiplies it: W grows geometrically,
+    and the policy does not improve."""
+    kwargs = profile("paper")
+    opt = GrouPS(task.features, task.groupings["four"], seed=0, **kwargs)
+    norms = [np.linalg.norm(opt.w)]
+    for _ in range(30):
+        k = opt.ask()
+        opt.tell(k, task.rollout(k))
+        norms.append(np.linalg.norm(opt.w))
+    growth = (norms[-1] / norms[10]) ** (1 / 20)
+    assert 1.2 < growth < 1.5
+    assert task.evaluate(opt.mean)["summed_distance"] > 150
+
+
+def test_posterior_is_kept_and_the_elbo_rises(task):
+    opt = learn(task, 3)
+    elbo = np.array(opt.posterior.elbo)
+    assert np.all(np.diff(elbo) >= -1e-9 * np.abs(elbo[1:]))
+    policy = opt.policy()
+    assert policy["M"].shape == (12, 11) and policy["W"].shape == (12, 6)
+    assert policy["tau"].shape == (4,) and policy["alpha"].shape == (4, 6)
+
+
+def test_state_dependent_features_are_accepted(task):
+    opt = GrouPS(task.features, task.groupings["arms"], seed=0)
+    k = opt.ask()
+    features = np.broadcast_to(task.features, (30, 25, 11)).copy()
+    opt.tell(k, task.rollout(k), features=features)
+    reference = GrouPS(task.features, task.groupings["arms"], seed=0)
+    k2 = reference.ask()
+    reference.tell(k2, task.rollout(k2))
+    np.testing.assert_allclose(opt.mean, reference.mean, atol=1e-10)
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "message"),
+    [
+        (dict(latent_dim=0), "latent_dim must be an integer >= 1"),
+        (dict(keep=31), r"keep must be an integer in 1..population_size=30"),
+        (dict(initial_variance=-1.0), "initial_variance must be finite and > 0"),
+        (dict(a_tau=0.0), "a_tau must be finite and > 0"),
+        (dict(weight_total="all"), "weight_total must be 'one' or 'kept'"),
+        (dict(groups=[[0, 1, 2], [2, 3]]), "action index 2 is in group 0 and in group 1"),
+    ],
+)
+def test_bad_hyperparameters(task, kwargs, message):
+    groups = kwargs.pop("groups", task.groupings["four"])
+    with pytest.raises(ValueError, match=message):
+        GrouPS(task.features, groups, **kwargs)
+
+
+def test_bad_tell(task):
+    opt = GrouPS(task.features, task.groupings["four"], seed=0)
+    k = opt.ask()
+    r = task.rollout(k)
+    with pytest.raises(ValueError, match=r"controllers must have shape \(H, 12, 11\)"):
+        opt.tell(k[:, :, :5], r)
+    with pytest.raises(ValueError, match="returns must be > 0"):
+        opt.tell(k, r - r.max())
+    with pytest.raises(ValueError, match="returns must be finite"):
+        opt.tell(k, np.where(np.arange(30) == 3, np.nan, r))
+    with pytest.raises(ValueError, match="tell needs at least keep=15 rollouts, got 10"):
+        opt.tell(k[:10], r[:10])
+    assert opt.iteration == 0
+
+
+def test_registry(task):
+    opt = make_optimizer("groups", task.features, task.groupings["one"], profile="paper", seed=0)
+    assert opt.resize == 1.5 and opt.weight_total == "one"
+    with pytest.raises(ValueError, match="unknown algorithm 'power'; known: groups"):
+        make_optimizer("power", task.features, task.groupings["one"])
+    with pytest.raises(ValueError, match="unknown profile 'fast'; known: paper, default"):
+        make_optimizer("groups", task.features, task.groupings["one"], profile="fast")
