@@ -84,6 +84,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``groupps`` command; returns the exit status."""
     args = _parser().parse_args(argv)
     console = Console(stderr=True)
+    if not console.is_terminal:
+        console.width = 120  # rich's default of 80 would fold the summary table in logs
     try:
         if args.command == "run":
             _run(args, console)
