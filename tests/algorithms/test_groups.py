@@ -114,7 +114,9 @@ def test_bad_tell(task):
 def test_registry(task):
     opt = make_optimizer("groups", task.features, task.groupings["one"], profile="paper", seed=0)
     assert opt.resize == 1.5 and opt.weight_total == "one"
-    with pytest.raises(ValueError, match="unknown algorithm 'power'; known: groups"):
-        make_optimizer("power", task.features, task.groupings["one"])
+    with pytest.raises(
+        ValueError, match="unknown algorithm 'sgd'; known: groups, pepper, power, enac, cmaes"
+    ):
+        make_optimizer("sgd", task.features, task.groupings["one"])
     with pytest.raises(ValueError, match="unknown profile 'fast'; known: paper, default"):
         make_optimizer("groups", task.features, task.groupings["one"], profile="fast")

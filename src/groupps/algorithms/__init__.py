@@ -6,13 +6,20 @@ from typing import Any
 
 import numpy as np
 
-from groupps.algorithms import groups
-from groupps.algorithms.base import Optimizer
+from groupps.algorithms import cmaes, enac, groups, pepper, power
+from groupps.algorithms.base import Optimizer, lookup_profile
 from groupps.algorithms.groups import GrouPS
 from groupps.grouping import Grouping
 
-ALGORITHMS: dict[str, Any] = {"groups": groups}
-"""Registry name -> module with ``PROFILES`` and ``build(features, grouping, **kwargs)``."""
+ALGORITHMS: dict[str, Any] = {
+    "groups": groups,
+    "pepper": pepper,
+    "power": power,
+    "enac": enac,
+    "cmaes": cmaes,
+}
+"""Registry name -> module with ``PROFILES`` (name -> keyword arguments) and
+``build(features, grouping, **kwargs)``."""
 
 
 def make_optimizer(
@@ -32,7 +39,7 @@ def make_optimizer(
         module = ALGORITHMS[name]
     except KeyError:
         raise ValueError(f"unknown algorithm {name!r}; known: {', '.join(ALGORITHMS)}") from None
-    kwargs = module.profile(profile)
+    kwargs = lookup_profile(module.PROFILES, profile)
     kwargs.update(overrides)
     return module.build(features, grouping, seed=seed, **kwargs)
 

@@ -11,6 +11,8 @@
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
+from collections.abc import Mapping
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -73,6 +75,10 @@ class Optimizer(ABC):
         by default the optimiser's own time features are used.
         """
 
+    @abstractmethod
+    def policy(self) -> dict[str, Array]:
+        """The current parameters as named arrays, for saving; always includes ``M`` (D, p)."""
+
     def _check_told(self, controllers: ArrayLike, returns: ArrayLike) -> tuple[Array, Array]:
         """Validate what :meth:`tell` received; returns float64 arrays."""
         k = np.asarray(controllers, dtype=np.float64)
@@ -83,3 +89,11 @@ class Optimizer(ABC):
         if not np.all(np.isfinite(k)):
             raise ValueError("controllers contain non-finite values")
         return k, check_returns(returns, k.shape[0])
+
+
+def lookup_profile(profiles: Mapping[str, Mapping[str, Any]], name: str) -> dict[str, Any]:
+    """A copy of ``profiles[name]``; ``ValueError`` listing the known profiles otherwise."""
+    try:
+        return dict(profiles[name])
+    except KeyError:
+        raise ValueError(f"unknown profile {name!r}; known: {', '.join(profiles)}") from None

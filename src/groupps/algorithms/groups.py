@@ -9,7 +9,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from groupps.algorithms import vb
-from groupps.algorithms.base import Optimizer
+from groupps.algorithms.base import Optimizer, lookup_profile
 from groupps.features import check_features
 from groupps.grouping import Grouping, as_grouping
 from groupps.weighting import WeightTotal, best_rollouts
@@ -49,10 +49,7 @@ PROFILES: dict[str, dict[str, Any]] = {
 
 def profile(name: str) -> dict[str, Any]:
     """The keyword arguments of :class:`GrouPS` for the profile ``name``."""
-    try:
-        return dict(PROFILES[name])
-    except KeyError:
-        raise ValueError(f"unknown profile {name!r}; known: {', '.join(PROFILES)}") from None
+    return lookup_profile(PROFILES, name)
 
 
 class GrouPS(Optimizer):
@@ -184,15 +181,19 @@ class GrouPS(Optimizer):
             phi = phi[index]
             actions = np.einsum("hdp,htp->htd", k[index], phi)
         data = vb.GFAData.build(actions, phi, weights, self.grouping)
-        priors = vb.Priors(self.m, **self._hyper)
-        post = vb.initial_posterior(data, self.m, self.w, self.tau, self.alpha, priors)
-        post = vb.fit_posterior(post, data, priors, max_sweeps=self.inner_iterations, tol=self.tol)
+        post = self._fit(data)
         self.posterior = post
         self.m = post.m_mean
         self.w = self.resize * post.w_mean
         self.tau = post.tau_mean / self.resize
         self.alpha = post.alpha_mean
         self.iteration += 1
+
+    def _fit(self, data: vb.GFAData) -> vb.GFAPosterior:
+        """The VB fit to the kept rollouts, started at the current parameters."""
+        priors = vb.Priors(self.m, **self._hyper)
+        post = vb.initial_posterior(data, self.m, self.w, self.tau, self.alpha, priors)
+        return vb.fit_posterior(post, data, priors, max_sweeps=self.inner_iterations, tol=self.tol)
 
     def policy(self) -> dict[str, Array]:
         """The current parameters: M (D, p), W (D, K), tau (G,), alpha (G, K), group_of (D,)."""

@@ -205,7 +205,7 @@ def _residual_of_mean(post: GFAPosterior, data: GFAData) -> Array:
     return data.actions - np.einsum("ntp,dp->ntd", data.features, post.m_mean)
 
 
-def _latent_gram(post: GFAPosterior, data: GFAData) -> Array:
+def latent_gram(post: GFAPosterior, data: GFAData) -> Array:
     """sum_h omega_h sum_t E[z_ht z_ht^T] / s_ht, shape (K, K)."""
     outer = np.einsum("nt,ntk,ntl->kl", data.step_weight, post.z_mean, post.z_mean)
     return outer + data.weighted_steps * post.z_scale
@@ -287,7 +287,7 @@ def update_w(post: GFAPosterior, data: GFAData, priors: Priors) -> GFAPosterior:
     tau = post.tau_mean
     k = post.latent_dim
     alpha_diag = post.alpha_mean[:, :, None] * np.eye(k)
-    precision = alpha_diag + tau[:, None, None] * _latent_gram(post, data)
+    precision = alpha_diag + tau[:, None, None] * latent_gram(post, data)
     cov = _spd_inverse(precision)
     residual = _residual_of_mean(post, data)
     moment = np.einsum("nt,ntd,ntk->dk", data.step_weight, residual, post.z_mean)
@@ -331,7 +331,7 @@ def expected_squared_residual(post: GFAPosterior, data: GFAData) -> Array:
     per_dim = np.einsum("nt,ntd->d", data.step_weight, misfit**2)
     w_outer = np.einsum("gd,dk,dl->gkl", data.membership, post.w_mean, post.w_mean)
     latent_cov = data.weighted_steps * np.einsum("gkl,kl->g", w_outer, post.z_scale)
-    w_cov = np.einsum("gkl,kl->g", post.w_cov, _latent_gram(post, data))
+    w_cov = np.einsum("gkl,kl->g", post.w_cov, latent_gram(post, data))
     m_cov = np.einsum("gpq,pq->g", post.m_cov, data.feature_gram)
     return data.membership @ per_dim + latent_cov + data.grouping.sizes * (w_cov + m_cov)
 

@@ -1,0 +1,98 @@
+"""PePPEr (Luck et al. 2014): the latent model of GrouPS with one group, fitted by EM with point
+estimates of M, W and the noise precision and no priors on them."""
+
+from __future__ import annotations
+
+from dataclasses import replace
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from groupps.algorithms import vb
+from groupps.algorithms.groups import GrouPS
+from groupps.grouping import Grouping
+
+PROFILES: dict[str, dict[str, Any]] = {
+    "paper": dict(latent_dim=6, initial_variance=10**1.5, resize=np.sqrt(1.09), inner_iterations=20),
+    "default": dict(latent_dim=6, initial_variance=0.7, resize=1.0, inner_iterations=20),
+}
+"""``paper``: resize sqrt(1.09), 20 EM iterations, 6 latent dimensions, initial variance 10^1.5."""
+
+
+def em_step(post: vb.GFAPosterior, data: vb.GFAData) -> vb.GFAPosterior:
+    """One EM iteration: the E-step for z (``vb.update_z`` with point W), then maximum-likelihood
+    M, W and tau. ``post.m_cov`` and ``post.w_cov`` stay zero (point estimates)."""
+    post = vb.update_z(post, data, None)
+    residual = data.actions - np.einsum("ntk,dk->ntd", post.z_mean, post.w_mean)
+    moment_m = np.einsum("nt,ntd,ntp->dp", data.step_weight, residual, data.features)
+    post = replace(post, m_mean=np.linalg.solve(data.feature_gram, moment_m.T).T)
+    residual = data.actions - np.einsum("ntp,dp->ntd", data.features, post.m_mean)
+    moment_w = np.einsum("nt,ntd,ntk->dk", data.step_weight, residual, post.z_mean)
+    post = replace(post, w_mean=np.linalg.solve(vb.latent_gram(post, data), moment_w.T).T)
+    counts = data.grouping.sizes * data.weighted_steps
+    return replace(post, tau_shape=counts, tau_rate=vb.expected_squared_residual(post, data))
+
+
+class PePPEr(GrouPS):
+    """PePPEr: GrouPS's sampling and update shell with one group and an EM fit.
+
+    Parameters
+    ----------
+    features : (T, p) time features
+    groups : only its number of action dimensions D is used: PePPEr has one group
+    latent_dim, population_size, keep, initial_variance, resize, seed : as for
+        :class:`~groupps.algorithms.groups.GrouPS`
+    inner_iterations : EM iterations per update
+    """
+
+    def __init__(
+        self,
+        features: ArrayLike,
+        groups: Grouping | list[list[int]],
+        *,
+        latent_dim: int = 6,
+        population_size: int = 30,
+        keep: int = 15,
+        initial_variance: float = PROFILES["default"]["initial_variance"],
+        resize: float = PROFILES["default"]["resize"],
+        inner_iterations: int = 20,
+        seed: int | np.random.SeedSequence | np.random.Generator | None = None,
+    ) -> None:
+        dim = groups.action_dim if isinstance(groups, Grouping) else sum(len(g) for g in groups)
+        super().__init__(
+            features,
+            Grouping((tuple(range(dim)),), "one"),
+            latent_dim=latent_dim,
+            population_size=population_size,
+            keep=keep,
+            initial_variance=initial_variance,
+            resize=resize,
+            inner_iterations=inner_iterations,
+            tol=None,
+            seed=seed,
+        )
+
+    def _fit(self, data: vb.GFAData) -> vb.GFAPosterior:
+        """``inner_iterations`` EM steps from the current parameters."""
+        k = self.latent_dim
+        post = vb.GFAPosterior(
+            m_mean=self.m,
+            m_cov=np.zeros((1, self.n_features, self.n_features)),
+            w_mean=self.w,
+            w_cov=np.zeros((1, k, k)),
+            z_mean=np.zeros((*data.actions.shape[:2], k)),
+            z_scale=np.eye(k),
+            alpha_shape=np.ones(1),
+            alpha_rate=np.ones((1, k)),
+            tau_shape=np.ones(1),
+            tau_rate=1.0 / self.tau,
+        )
+        for _ in range(self.inner_iterations):
+            post = em_step(post, data)
+        return post
+
+
+def build(features: ArrayLike, grouping: Grouping, **kwargs: Any) -> PePPEr:
+    """Registry constructor."""
+    return PePPEr(features, grouping, **kwargs)

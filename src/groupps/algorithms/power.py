@@ -1,0 +1,78 @@
+"""PoWER, Policy learning by Weighting Exploration with the Returns (Kober & Peters 2009)."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from groupps.algorithms.isotropic import IsotropicSearch
+from groupps.grouping import Grouping
+from groupps.weighting import best_rollouts
+
+Array = NDArray[np.float64]
+
+PROFILES: dict[str, dict[str, Any]] = {
+    "paper": dict(variance=10**1.5),
+    "default": dict(variance=0.35),
+}
+"""``paper``: the static variance 10^1.5 of the paper; ``default``: see the README."""
+
+
+def power_update(mean: Array, controllers: Array, returns: Array, keep: int) -> Array:
+    """The PoWER mean update with importance sampling over the ``keep`` best rollouts.
+
+    ``mean + sum_h R_h (K_h - mean) / sum_h R_h`` over the best rollouts. With exploration constant
+    over an episode and the return in place of every step's reward-to-go, PoWER's per-step weighting
+    matrices ``phi_t phi_t^T / (phi_t^T phi_t)`` cancel, leaving this form.
+
+    Parameters
+    ----------
+    mean : (D, p), controllers : (H, D, p), returns : (H,) positive
+    """
+    index, weights = best_rollouts(returns, keep, "one")
+    return mean + np.einsum("h,hdp->dp", weights, controllers[index] - mean)
+
+
+class PoWER(IsotropicSearch):
+    """PoWER with a static exploration variance (as the paper runs it).
+
+    Parameters
+    ----------
+    action_dim, n_features : the controller's shape (D, p)
+    variance : static exploration variance per controller entry
+    population_size : rollouts per :meth:`ask`
+    keep : rollouts used for the update (importance sampling: the best by return)
+    seed : all randomness comes from it
+    """
+
+    def __init__(
+        self,
+        action_dim: int,
+        n_features: int,
+        *,
+        variance: float = PROFILES["default"]["variance"],
+        population_size: int = 30,
+        keep: int = 15,
+        seed: int | np.random.SeedSequence | np.random.Generator | None = None,
+    ) -> None:
+        super().__init__(
+            action_dim, n_features, variance=variance, population_size=population_size, seed=seed
+        )
+        if int(keep) != keep or not 1 <= keep <= population_size:
+            raise ValueError(f"keep must be an integer in 1..population_size={population_size}, got {keep}")
+        self.keep = int(keep)
+
+    def tell(self, controllers: ArrayLike, returns: ArrayLike, features: ArrayLike | None = None) -> None:
+        """Update the mean from controllers (H, D, p) and positive returns (H,); H >= keep."""
+        k, r = self._check_told(controllers, returns)
+        if k.shape[0] < self.keep:
+            raise ValueError(f"tell needs at least keep={self.keep} rollouts, got {k.shape[0]}")
+        self._mean = power_update(self._mean, k, r, self.keep)
+        self.iteration += 1
+
+
+def build(features: ArrayLike, grouping: Grouping, **kwargs: Any) -> PoWER:
+    """Registry constructor: the grouping only sets D (PoWER has no groups)."""
+    return PoWER(grouping.action_dim, np.asarray(features).shape[1], **kwargs)
