@@ -29,6 +29,15 @@ def check_returns(returns: ArrayLike, n_rollouts: int) -> NDArray[np.float64]:
     return r
 
 
+def check_keep(keep: int, population_size: int, minimum: int = 1) -> int:
+    """Validate the number of rollouts kept for an update; returns it as an int."""
+    if int(keep) != keep or not minimum <= keep <= population_size:
+        raise ValueError(
+            f"keep must be an integer in {minimum}..population_size={population_size}, got {keep}"
+        )
+    return int(keep)
+
+
 def best_rollouts(
     returns: NDArray[np.float64], keep: int, total: WeightTotal = "one"
 ) -> tuple[NDArray[np.intp], NDArray[np.float64]]:

@@ -9,7 +9,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from groupps.algorithms.isotropic import IsotropicSearch
 from groupps.grouping import Grouping
-from groupps.weighting import best_rollouts
+from groupps.weighting import best_rollouts, check_keep
 
 Array = NDArray[np.float64]
 
@@ -78,10 +78,8 @@ class ENAC(IsotropicSearch):
             raise ValueError(f"selection must be 'all' or 'best', got {selection!r}")
         if not (np.isfinite(learning_rate) and learning_rate > 0):
             raise ValueError(f"learning_rate must be finite and > 0, got {learning_rate}")
-        if int(keep) != keep or not 2 <= keep <= population_size:
-            raise ValueError(f"keep must be an integer in 2..population_size={population_size}, got {keep}")
         self.learning_rate = float(learning_rate)
-        self.keep = int(keep)
+        self.keep = check_keep(keep, population_size, minimum=2)
         self.selection = selection
 
     def tell(self, controllers: ArrayLike, returns: ArrayLike, features: ArrayLike | None = None) -> None:

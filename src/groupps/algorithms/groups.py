@@ -12,7 +12,7 @@ from groupps.algorithms import vb
 from groupps.algorithms.base import Optimizer, lookup_profile
 from groupps.features import check_features
 from groupps.grouping import Grouping, as_grouping
-from groupps.weighting import WeightTotal, best_rollouts
+from groupps.weighting import WeightTotal, best_rollouts, check_keep
 
 Array = NDArray[np.float64]
 
@@ -122,8 +122,6 @@ class GrouPS(Optimizer):
         super().__init__(grouping.action_dim, phi.shape[1], population_size, seed)
         if int(latent_dim) != latent_dim or latent_dim < 1:
             raise ValueError(f"latent_dim must be an integer >= 1, got {latent_dim}")
-        if int(keep) != keep or not 1 <= keep <= population_size:
-            raise ValueError(f"keep must be an integer in 1..population_size={population_size}, got {keep}")
         if not (np.isfinite(initial_variance) and initial_variance > 0):
             raise ValueError(f"initial_variance must be finite and > 0, got {initial_variance}")
         if not (np.isfinite(resize) and resize > 0):
@@ -133,7 +131,7 @@ class GrouPS(Optimizer):
         self.features = phi
         self.grouping = grouping
         self.latent_dim = int(latent_dim)
-        self.keep = int(keep)
+        self.keep = check_keep(keep, population_size)
         self.resize = float(resize)
         self.inner_iterations = int(inner_iterations)
         self.tol = tol

@@ -9,7 +9,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from groupps.algorithms.isotropic import IsotropicSearch
 from groupps.grouping import Grouping
-from groupps.weighting import best_rollouts
+from groupps.weighting import best_rollouts, check_keep
 
 Array = NDArray[np.float64]
 
@@ -60,9 +60,7 @@ class PoWER(IsotropicSearch):
         super().__init__(
             action_dim, n_features, variance=variance, population_size=population_size, seed=seed
         )
-        if int(keep) != keep or not 1 <= keep <= population_size:
-            raise ValueError(f"keep must be an integer in 1..population_size={population_size}, got {keep}")
-        self.keep = int(keep)
+        self.keep = check_keep(keep, population_size)
 
     def tell(self, controllers: ArrayLike, returns: ArrayLike, features: ArrayLike | None = None) -> None:
         """Update the mean from controllers (H, D, p) and positive returns (H,); H >= keep."""
