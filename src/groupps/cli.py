@@ -5,17 +5,38 @@ from __future__ import annotations
 import argparse
 import os
 import sys
-from collections.abc import Sequence
+from collections.abc import Callable, Iterator, Sequence
+from contextlib import contextmanager
 from pathlib import Path
+from typing import Any
 
 from rich.console import Console
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeRemainingColumn
 from rich.table import Table
 
-from groupps.algorithms import ALGORITHMS
-from groupps.experiments.runner import RunSpec, check_sweep, run_sweep
+from groupps.algorithms import ALGORITHMS, uses_groups
+from groupps.experiments import store
+from groupps.experiments.animation import animate_run
+from groupps.experiments.figures import save_figure
+from groupps.experiments.reproduce import EXPERIMENTS, experiment, reproduce, specs
+from groupps.experiments.runner import NO_GROUPING, RunSpec, check_sweep, load_run, run_sweep
 from groupps.experiments.summary import summarise
-from groupps.tasks import TASKS, make_task
+from groupps.experiments.synergies import (
+    DEFAULT_THRESHOLD,
+    activity_table,
+    effective_latent_dim,
+    group_members,
+    synergy_figure,
+)
+from groupps.tasks import TASKS, BimanualReaching, make_task
+
+
+def _add_common(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--profile", default="default", help="hyperparameter profile: default or paper")
+    parser.add_argument("--iterations", type=int, default=100)
+    parser.add_argument("--seeds", type=int, default=10, help="runs with seeds 0..N-1")
+    parser.add_argument("--workers", type=int, default=min(2, os.cpu_count() or 1), help="processes")
+    parser.add_argument("--out", type=Path, required=True, help="output folder")
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -25,34 +46,62 @@ def _parser() -> argparse.ArgumentParser:
     run.add_argument("--task", default="bimanual", help=f"one of: {', '.join(TASKS)}")
     run.add_argument("--algorithm", default="groups", help=f"one of: {', '.join(ALGORITHMS)}")
     run.add_argument(
-        "--grouping", nargs="+", default=["four"], help="one or more of the task's named groupings"
+        "--grouping",
+        nargs="+",
+        help=f"one or more of the task's named groupings (default: four; {NO_GROUPING!r} for methods "
+        "without groups)",
     )
-    run.add_argument("--profile", default="default", help="hyperparameter profile: default or paper")
-    run.add_argument("--iterations", type=int, default=100)
     run.add_argument("--rollouts", type=int, default=30, help="rollouts sampled per iteration")
     run.add_argument("--keep", type=int, default=15, help="best rollouts used for each update")
-    run.add_argument("--seeds", type=int, default=10, help="runs with seeds 0..N-1")
-    run.add_argument("--workers", type=int, default=min(2, os.cpu_count() or 1), help="processes")
-    run.add_argument("--out", type=Path, required=True, help="output folder")
+    _add_common(run)
+    rep = commands.add_parser("reproduce", help="reproduce one of the paper's experiments")
+    rep.add_argument("name", help=f"one of: {', '.join(EXPERIMENTS)}")
+    _add_common(rep)
+    inspect = commands.add_parser("inspect", help="the synergies of a finished GrouPS run")
+    inspect.add_argument("run", type=Path, help="a run folder, for example OUT/runs/groups-four-seed0")
+    inspect.add_argument(
+        "--threshold",
+        type=float,
+        default=DEFAULT_THRESHOLD,
+        help="a factor is active in a group when its prior std E[alpha]^-1/2 is at least this fraction "
+        "of the largest (default %(default)s)",
+    )
+    animate = commands.add_parser("animate", help="the arms executing a finished run's mean policy")
+    animate.add_argument("run", type=Path, help="a run folder")
     return parser
 
 
-def _print_summary(console: Console, rows: list[dict], metric: str) -> None:
-    summary = summarise(rows, metric)
+@contextmanager
+def _progress(console: Console, description: str, total: int) -> Iterator[Callable[[int], None]]:
+    columns = (TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TimeRemainingColumn())
+    with Progress(*columns, console=console) as bar:
+        job = bar.add_task(description, total=total)
+        yield lambda n: bar.advance(job, n)
+
+
+def _print_summary(console: Console, summary: list[dict[str, Any]], metric: str) -> None:
     checkpoints = [k.split("@")[1] for k in summary[0] if k.startswith(f"{metric}_mean@")]
+    p_column = next((k for k in summary[0] if k.startswith("welch_p@")), None)
     table = Table(title=f"{metric} of the mean policy (mean ± std over seeds)")
-    for name in ("algorithm", "grouping", "seeds", *(f"iter {i}" for i in checkpoints)):
+    names = ["method"] if "method" in summary[0] else ["algorithm", "grouping"]
+    for name in (*names, "seeds", *(f"iter {i}" for i in checkpoints)):
         table.add_column(name)
+    if p_column:
+        table.add_column(f"p vs {summary[0]['reference']}")
     for entry in summary:
         cells = [f"{entry[f'{metric}_mean@{i}']:.1f} ± {entry[f'{metric}_std@{i}']:.1f}" for i in checkpoints]
-        table.add_row(entry["algorithm"], entry["grouping"], str(entry["seeds"]), *cells)
+        if p_column:
+            p = entry[p_column]
+            cells.append("" if p == "" else f"{p:.3g}")
+        table.add_row(*(str(entry[n]) for n in names), str(entry["seeds"]), *cells)
     console.print(table)
 
 
 def _run(args: argparse.Namespace, console: Console) -> None:
     if args.seeds < 1:
         raise ValueError(f"--seeds must be >= 1, got {args.seeds}")
-    specs = [
+    groupings = args.grouping or ["four" if uses_groups(args.algorithm) else NO_GROUPING]
+    runs = [
         RunSpec(
             task=args.task,
             algorithm=args.algorithm,
@@ -63,21 +112,65 @@ def _run(args: argparse.Namespace, console: Console) -> None:
             keep=args.keep,
             profile=args.profile,
         )
-        for grouping in args.grouping
+        for grouping in groupings
         for seed in range(args.seeds)
     ]
-    check_sweep(specs, args.workers)
-    columns = (
-        TextColumn("{task.description}"),
-        BarColumn(),
-        MofNCompleteColumn(),
-        TimeRemainingColumn(),
-    )
-    with Progress(*columns, console=console, transient=False) as bar:
-        job = bar.add_task(f"{args.algorithm} on {args.task}", total=len(specs) * args.iterations)
-        rows = run_sweep(specs, args.out, workers=args.workers, progress=lambda n: bar.advance(job, n))
-    _print_summary(console, rows, make_task(args.task).metric)
-    console.print(f"wrote {args.out / 'results.csv'} and {len(specs)} run folders in {args.out / 'runs'}")
+    check_sweep(runs, args.workers)
+    with _progress(console, f"{args.algorithm} on {args.task}", len(runs) * args.iterations) as advance:
+        rows = run_sweep(runs, args.out, workers=args.workers, progress=advance)
+    metric = make_task(args.task).metric
+    _print_summary(console, summarise(rows, metric), metric)
+    console.print(f"wrote {args.out / 'results.csv'} and {len(runs)} run folders in {args.out / 'runs'}")
+
+
+def _reproduce(args: argparse.Namespace, console: Console) -> None:
+    exp = experiment(args.name)
+    runs = specs(args.name, seeds=args.seeds, iterations=args.iterations, profile=args.profile)
+    with _progress(console, f"{args.name} ({args.profile})", len(runs) * args.iterations) as advance:
+        summary = reproduce(
+            args.name,
+            args.out,
+            seeds=args.seeds,
+            iterations=args.iterations,
+            profile=args.profile,
+            workers=args.workers,
+            progress=advance,
+        )
+    _print_summary(console, summary, make_task(exp.task).metric)
+    console.print(f"wrote results.csv, summary.csv, {args.name}.png and {args.name}.pdf in {args.out}")
+
+
+def _inspect(args: argparse.Namespace, console: Console) -> None:
+    spec, policy = load_run(args.run)
+    names = [str(n) for n in policy["joint_names"]]
+    fig = synergy_figure(policy["W"], policy["group_of"], names, title=f"W of {spec.name}")
+    written = save_figure(fig, args.run / "synergies")
+    if "alpha" not in policy:
+        console.print(f"{spec.algorithm} has no ARD precisions (alpha): only the figure of W is drawn")
+    else:
+        rows = activity_table(policy["alpha"], policy["group_of"], names, args.threshold)
+        store.write_csv(args.run / "factor_activity.csv", rows, list(rows[0]))
+        written.append(args.run / "factor_activity.csv")
+        table = Table(title=f"factor activity of {spec.name} (threshold {args.threshold})")
+        for column in rows[0]:
+            table.add_column(column)
+        for row in rows:
+            table.add_row(*(f"{v:.3g}" if isinstance(v, float) else str(v) for v in row.values()))
+        console.print(table)
+        members = group_members(policy["group_of"], names)
+        console.print("groups: " + "; ".join(f"{g} = {joints}" for g, joints in members.items()))
+        dim = effective_latent_dim(policy["alpha"], args.threshold)
+        console.print(f"effective latent dimension: {dim} of {policy['W'].shape[1]}")
+    console.print("wrote " + ", ".join(str(p) for p in written))
+
+
+def _animate(args: argparse.Namespace, console: Console) -> None:
+    spec, policy = load_run(args.run)
+    task = make_task(spec.task)
+    if not isinstance(task, BimanualReaching):
+        raise ValueError(f"animate draws the bimanual task only, not {spec.task!r}")
+    written = animate_run(task, policy["M"], args.run)
+    console.print("wrote " + ", ".join(str(p) for p in written))
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -86,9 +179,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     console = Console(stderr=True)
     if not console.is_terminal:
         console.width = 120  # rich's default of 80 would fold the summary table in logs
+    commands = {"run": _run, "reproduce": _reproduce, "inspect": _inspect, "animate": _animate}
     try:
-        if args.command == "run":
-            _run(args, console)
+        commands[args.command](args, console)
     except ValueError as error:
         console.print(f"[bold red]groupps: error:[/] {error}")
         return 2

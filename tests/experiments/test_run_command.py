@@ -34,6 +34,13 @@ def test_run_writes_results_and_policies(tmp_path):
     assert not list(out.rglob("*.tmp"))
 
 
+def test_methods_without_groups_record_none(tmp_path):
+    assert main(["run", *TINY, "--algorithm", "cmaes", "--out", str(tmp_path)]) == 0
+    rows = read_csv(tmp_path / "results.csv")
+    assert {r["grouping"] for r in rows} == {"none"}
+    assert (tmp_path / "runs" / "cmaes-none-seed0" / "policy.npz").exists()
+
+
 def test_same_seed_same_numbers_whatever_the_workers(tmp_path):
     assert main(["run", *TINY, "--workers", "1", "--out", str(tmp_path / "a")]) == 0
     assert main(["run", *TINY, "--workers", "2", "--out", str(tmp_path / "b")]) == 0
@@ -50,6 +57,11 @@ def test_same_seed_same_numbers_whatever_the_workers(tmp_path):
         (["--keep", "40"], r"keep \(40\) must not exceed rollouts \(30\)"),
         (["--iterations", "0"], "iterations must be an integer >= 1"),
         (["--seeds", "0"], "--seeds must be >= 1"),
+        (
+            ["--algorithm", "power", "--grouping", "four"],
+            "power does not use groups: its grouping must be 'none'",
+        ),
+        (["--grouping", "none"], "groups needs a grouping; bimanual has: one, arms"),
     ],
 )
 def test_bad_input_is_an_error_and_writes_nothing(tmp_path, capsys, args, message):

@@ -18,8 +18,21 @@ ALGORITHMS: dict[str, Any] = {
     "enac": enac,
     "cmaes": cmaes,
 }
-"""Registry name -> module with ``PROFILES`` (name -> keyword arguments) and
+"""Registry name -> module with ``PROFILES`` (name -> keyword arguments), ``USES_GROUPS`` and
 ``build(features, grouping, **kwargs)``."""
+
+
+def algorithm_module(name: str) -> Any:
+    """The registry module of ``name``; ``ValueError`` listing the known names otherwise."""
+    try:
+        return ALGORITHMS[name]
+    except KeyError:
+        raise ValueError(f"unknown algorithm {name!r}; known: {', '.join(ALGORITHMS)}") from None
+
+
+def uses_groups(name: str) -> bool:
+    """Whether the algorithm ``name`` takes a grouping of the action dimensions."""
+    return bool(algorithm_module(name).USES_GROUPS)
 
 
 def make_optimizer(
@@ -35,13 +48,10 @@ def make_optimizer(
 
     ``ValueError`` names an unknown algorithm or profile.
     """
-    try:
-        module = ALGORITHMS[name]
-    except KeyError:
-        raise ValueError(f"unknown algorithm {name!r}; known: {', '.join(ALGORITHMS)}") from None
+    module = algorithm_module(name)
     kwargs = lookup_profile(module.PROFILES, profile)
     kwargs.update(overrides)
     return module.build(features, grouping, seed=seed, **kwargs)
 
 
-__all__ = ["ALGORITHMS", "GrouPS", "Optimizer", "make_optimizer"]
+__all__ = ["ALGORITHMS", "GrouPS", "Optimizer", "algorithm_module", "make_optimizer", "uses_groups"]

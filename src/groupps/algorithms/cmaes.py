@@ -13,6 +13,8 @@ from groupps.grouping import Grouping
 
 Array = NDArray[np.float64]
 
+USES_GROUPS = False
+
 PROFILES: dict[str, dict[str, Any]] = {
     "paper": dict(initial_variance=10**1.5),
     "default": dict(initial_variance=0.35),

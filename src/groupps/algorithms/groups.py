@@ -16,6 +16,8 @@ from groupps.weighting import WeightTotal, best_rollouts, check_keep
 
 Array = NDArray[np.float64]
 
+USES_GROUPS = True
+
 PROFILES: dict[str, dict[str, Any]] = {
     "paper": dict(
         latent_dim=6,

@@ -13,6 +13,8 @@ from groupps.algorithms import vb
 from groupps.algorithms.groups import GrouPS
 from groupps.grouping import Grouping
 
+USES_GROUPS = False  # one group by construction
+
 PROFILES: dict[str, dict[str, Any]] = {
     "paper": dict(latent_dim=6, initial_variance=10**1.5, resize=np.sqrt(1.09), inner_iterations=20),
     "default": dict(latent_dim=6, initial_variance=0.7, resize=1.0, inner_iterations=20),
@@ -91,6 +93,12 @@ class PePPEr(GrouPS):
         for _ in range(self.inner_iterations):
             post = em_step(post, data)
         return post
+
+    def policy(self) -> dict[str, np.ndarray]:
+        """M (D, p), W (D, K), tau (1,), group_of (D,), features: PePPEr has no ARD precisions."""
+        policy = super().policy()
+        del policy["alpha"]
+        return policy
 
 
 def build(features: ArrayLike, grouping: Grouping, **kwargs: Any) -> PePPEr:

@@ -13,6 +13,8 @@ from groupps.weighting import best_rollouts, check_keep
 
 Array = NDArray[np.float64]
 
+USES_GROUPS = False
+
 PROFILES: dict[str, dict[str, Any]] = {
     "paper": dict(variance=10**1.5),
     "default": dict(variance=0.35),

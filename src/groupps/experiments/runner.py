@@ -12,6 +12,7 @@ Each file is written atomically as soon as its run finishes, so a crash loses no
 
 from __future__ import annotations
 
+import json
 from collections.abc import Callable, Sequence
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import asdict, dataclass
@@ -20,9 +21,13 @@ from typing import Any
 
 import numpy as np
 
-from groupps.algorithms import Optimizer, make_optimizer
+from groupps.algorithms import Optimizer, make_optimizer, uses_groups
 from groupps.experiments import store
+from groupps.grouping import Grouping
 from groupps.tasks import Task, grouping_of, make_task
+
+NO_GROUPING = "none"
+"""The grouping name of runs of algorithms that take no groups."""
 
 BASE_COLUMNS = ("task", "algorithm", "grouping", "profile", "seed", "iteration", "rollouts")
 
@@ -56,7 +61,19 @@ class RunSpec:
         if self.keep > self.rollouts:
             raise ValueError(f"keep ({self.keep}) must not exceed rollouts ({self.rollouts})")
         task = make_task(self.task)
-        grouping = grouping_of(task, self.grouping)
+        if uses_groups(self.algorithm):
+            if self.grouping == NO_GROUPING:
+                raise ValueError(
+                    f"{self.algorithm} needs a grouping; {self.task} has: {', '.join(task.groupings)}"
+                )
+            grouping = grouping_of(task, self.grouping)
+        elif self.grouping != NO_GROUPING:
+            raise ValueError(
+                f"{self.algorithm} does not use groups: its grouping must be {NO_GROUPING!r}, "
+                f"got {self.grouping!r}"
+            )
+        else:
+            grouping = Grouping((tuple(range(task.action_dim)),), NO_GROUPING)
         optimizer = make_optimizer(
             self.algorithm,
             task.features,
@@ -121,6 +138,21 @@ def save_run(result: RunResult, out: Path) -> None:
     store.write_json(folder / "config.json", asdict(result.spec))
     store.write_csv(folder / "metrics.csv", result.rows, columns(task))
     store.write_npz(folder / "policy.npz", result.policy)
+
+
+def load_run(folder: Path) -> tuple[RunSpec, dict[str, np.ndarray]]:
+    """The spec and final policy of a finished run folder; ``ValueError`` naming what is missing."""
+    folder = Path(folder)
+    config, policy = folder / "config.json", folder / "policy.npz"
+    for path in (config, policy):
+        if not path.is_file():
+            raise ValueError(f"{folder} is not a finished run folder: {path.name} is missing")
+    try:
+        spec = RunSpec(**json.loads(config.read_text()))
+    except (json.JSONDecodeError, TypeError) as error:
+        raise ValueError(f"{config} is not a run config: {error}") from None
+    with np.load(policy) as arrays:
+        return spec, {name: arrays[name] for name in arrays.files}
 
 
 def _run_and_save(spec: RunSpec, out: Path) -> RunResult:

@@ -1,20 +1,26 @@
-"""Summaries of result rows: mean and standard deviation of a metric at chosen iterations."""
+"""Summaries of result rows: mean and standard deviation of a metric at chosen iterations, and
+Welch's t-test against a reference method at the last iteration."""
 
 from __future__ import annotations
 
+import warnings
 from collections.abc import Iterable, Mapping, Sequence
 from typing import Any
 
 import numpy as np
+from scipy import stats
 
 CHECKPOINTS = (10, 25, 50, 100)
+
+MethodKey = tuple[str, str]
+"""(algorithm, grouping)."""
 
 
 def metric_by_method(
     rows: Iterable[Mapping[str, Any]], metric: str, iteration: int
-) -> dict[tuple[str, str], np.ndarray]:
+) -> dict[MethodKey, np.ndarray]:
     """The metric at ``iteration`` for every (algorithm, grouping), one value per seed, seed order."""
-    found: dict[tuple[str, str], list[tuple[int, float]]] = {}
+    found: dict[MethodKey, list[tuple[int, float]]] = {}
     for row in rows:
         if int(row["iteration"]) == iteration:
             key = (str(row["algorithm"]), str(row["grouping"]))
@@ -22,17 +28,50 @@ def metric_by_method(
     return {key: np.array([v for _, v in sorted(values)]) for key, values in found.items()}
 
 
+def welch_p(a: np.ndarray, b: np.ndarray) -> float:
+    """Two-sided p-value of Welch's t-test; NaN when it is undefined (fewer than two values, or
+    both samples without spread)."""
+    if a.size < 2 or b.size < 2:
+        return float("nan")
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        return float(stats.ttest_ind(a, b, equal_var=False).pvalue)
+
+
 def summarise(
-    rows: Sequence[Mapping[str, Any]], metric: str, checkpoints: Sequence[int] = CHECKPOINTS
+    rows: Sequence[Mapping[str, Any]],
+    metric: str,
+    checkpoints: Sequence[int] = CHECKPOINTS,
+    reference: MethodKey | None = None,
 ) -> list[dict[str, Any]]:
-    """One dictionary per (algorithm, grouping): ``seeds`` and ``<metric>_mean@i``, ``_std@i`` for
-    every checkpoint i before the last iteration and for the last (population std, ddof=0)."""
+    """One dictionary per (algorithm, grouping), in order of first appearance.
+
+    Keys: ``algorithm``, ``grouping``, ``seeds``, ``rollouts`` (used per seed by the last iteration),
+    ``<metric>_mean@i`` and ``<metric>_std@i`` for every checkpoint i before the last iteration and
+    for the last (population std, ddof=0), and, with a ``reference``, ``reference`` and
+    ``welch_p@last``: Welch's p-value of the metric at the last iteration against the reference.
+    """
     last = max(int(row["iteration"]) for row in rows)
     reached = [i for i in checkpoints if i < last] + [last]
-    summary: dict[tuple[str, str], dict[str, Any]] = {}
+    rollouts = {
+        (str(r["algorithm"]), str(r["grouping"])): int(r["rollouts"])
+        for r in rows
+        if int(r["iteration"]) == last
+    }
+    summary: dict[MethodKey, dict[str, Any]] = {}
     for i in reached:
         for key, values in metric_by_method(rows, metric, i).items():
-            entry = summary.setdefault(key, {"algorithm": key[0], "grouping": key[1], "seeds": values.size})
+            entry = summary.setdefault(
+                key,
+                {"algorithm": key[0], "grouping": key[1], "seeds": values.size, "rollouts": rollouts[key]},
+            )
             entry[f"{metric}_mean@{i}"] = float(values.mean())
             entry[f"{metric}_std@{i}"] = float(values.std())
+    if reference is not None:
+        finals = metric_by_method(rows, metric, last)
+        if reference not in finals:
+            raise ValueError(f"the reference {reference} is not among the results")
+        for key, entry in summary.items():
+            entry["reference"] = "-".join(reference)
+            entry[f"welch_p@{last}"] = "" if key == reference else welch_p(finals[key], finals[reference])
     return list(summary.values())

@@ -66,8 +66,8 @@ class BimanualReaching:
         )
         """Goal positions, shape (T, 2 arms, 2 coordinates)."""
 
-    def end_effectors(self, actions: Array) -> Array:
-        """Tip positions of both arms.
+    def joint_positions(self, actions: Array) -> Array:
+        """Positions of the base, every joint and the tip of both arms.
 
         Parameters
         ----------
@@ -75,14 +75,20 @@ class BimanualReaching:
 
         Returns
         -------
-        ndarray, shape (..., 2 arms, 2 coordinates): left tip, then right tip
+        ndarray, shape (..., 2 arms, 7 points, 2 coordinates): base first, tip last; left arm first
         """
         q = np.asarray(actions, dtype=np.float64)
         if q.shape[-1] != self.action_dim:
             raise ValueError(f"actions must have {self.action_dim} entries, got shape {q.shape}")
         arms = q.reshape(*q.shape[:-1], 2, N_LINKS)
         absolute = np.cumsum(arms, axis=-1) + np.array([np.pi, 0.0])[:, None]
-        return np.stack([np.cos(absolute).sum(-1), np.sin(absolute).sum(-1)], axis=-1)
+        links = np.stack([np.cos(absolute), np.sin(absolute)], axis=-1)  # (..., 2, 6, 2), unit length
+        base = np.zeros((*links.shape[:-2], 1, 2))
+        return np.concatenate([base, np.cumsum(links, axis=-2)], axis=-2)
+
+    def end_effectors(self, actions: Array) -> Array:
+        """Tip positions of both arms, shape (..., 2 arms, 2 coordinates), from actions (..., 12)."""
+        return self.joint_positions(actions)[..., -1, :]
 
     def actions(self, controllers: Array) -> Array:
         """Actions of controllers (H, D, p) at every step, shape (H, T, D)."""

@@ -1,0 +1,63 @@
+"""Figures of results, drawn with matplotlib's object API (no global pyplot state)."""
+
+from __future__ import annotations
+
+import io
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from matplotlib.figure import Figure
+
+from groupps.experiments import store
+from groupps.experiments.summary import MethodKey
+
+
+def learning_curves(
+    rows: Sequence[Mapping[str, Any]],
+    metric: str,
+    methods: Sequence[tuple[MethodKey, str]],
+    *,
+    title: str,
+    ylabel: str,
+    rollouts_per_iteration: int,
+) -> Figure:
+    """Mean ± std over seeds of ``metric`` against the iteration, one line and band per method.
+
+    Parameters
+    ----------
+    rows : result rows (``results.csv``)
+    methods : ((algorithm, grouping), legend label) in drawing order
+    """
+    fig = Figure(figsize=(7.5, 4.8), layout="constrained")
+    ax = fig.add_subplot()
+    for (algorithm, grouping), label in methods:
+        mine = [r for r in rows if r["algorithm"] == algorithm and r["grouping"] == grouping]
+        if not mine:
+            raise ValueError(f"no results for {algorithm} with grouping {grouping}")
+        iterations = sorted({int(r["iteration"]) for r in mine})
+        by_iteration = np.array(
+            [[float(r[metric]) for r in mine if int(r["iteration"]) == i] for i in iterations]
+        )  # (iterations, seeds)
+        mean, std = by_iteration.mean(axis=1), by_iteration.std(axis=1)
+        (line,) = ax.plot(iterations, mean, label=f"{label} ({by_iteration.shape[1]} seeds)")
+        ax.fill_between(iterations, mean - std, mean + std, color=line.get_color(), alpha=0.15, linewidth=0)
+    ax.set_xlabel(f"iteration ({rollouts_per_iteration} rollouts each)")
+    ax.set_ylabel(ylabel)
+    ax.set_title(title)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize="small")
+    return fig
+
+
+def save_figure(fig: Figure, stem: Path) -> list[Path]:
+    """Write ``stem.png`` (150 dpi) and ``stem.pdf`` atomically; returns the paths."""
+    paths = []
+    for suffix in (".png", ".pdf"):
+        buffer = io.BytesIO()
+        fig.savefig(buffer, format=suffix[1:], dpi=150)
+        path = Path(stem).with_suffix(suffix)
+        store.write_bytes(path, buffer.getvalue())
+        paths.append(path)
+    return paths

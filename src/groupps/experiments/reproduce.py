@@ -1,0 +1,137 @@
+"""The paper's named experiments: which methods run, what is compared and what is drawn.
+
+Every experiment writes into its output folder ``results.csv`` (as ``groupps run``), ``summary.csv``
+(per method: mean and std of the metric at iterations 10, 25, 50, 100, the rollouts used and Welch's
+p-value at the last iteration against the reference method) and ``<name>.png`` / ``.pdf``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from groupps.experiments import store
+from groupps.experiments.figures import learning_curves, save_figure
+from groupps.experiments.runner import NO_GROUPING, RunSpec, check_sweep, run_sweep
+from groupps.experiments.summary import MethodKey, summarise
+
+
+@dataclass(frozen=True)
+class Experiment:
+    """A comparison on one task: methods as ((algorithm, grouping), legend label), a reference."""
+
+    title: str
+    task: str
+    methods: tuple[tuple[MethodKey, str], ...]
+    reference: MethodKey
+    rollouts: int = 30
+    keep: int = 15
+
+
+EXPERIMENTS: dict[str, Experiment] = {
+    "fig4": Experiment(
+        title="Bimanual reaching (paper Fig. 4)",
+        task="bimanual",
+        methods=(
+            (("groups", "four"), "GrouPS, 4 groups"),
+            (("groups", "arms"), "GrouPS, 2 groups (arms)"),
+            (("groups", "one"), "GrouPS, 1 group"),
+            (("pepper", NO_GROUPING), "PePPEr"),
+            (("power", NO_GROUPING), "PoWER"),
+            (("enac", NO_GROUPING), "episodic NAC"),
+            (("cmaes", NO_GROUPING), "CMA-ES (pycma)"),
+        ),
+        reference=("groups", "four"),
+    ),
+    "fig5": Experiment(
+        title="Bimanual reaching, other split points (paper Fig. 5)",
+        task="bimanual",
+        methods=(
+            (("groups", "four"), "original: (1l-4l) (5l 6l) (1r-4r) (5r 6r)"),
+            (("groups", "swap1"), "Swap1: (1l 2l) (3l-6l) (1r 2r) (3r-6r)"),
+            (("groups", "swap2"), "Swap2: pairs (1 2) (3 4) (5 6) per arm"),
+            (("groups", "swap3"), "Swap3: (1l-3l) (4l-6l) (1r-3r) (4r-6r)"),
+        ),
+        reference=("groups", "four"),
+    ),
+    "fig6": Experiment(
+        title="Bimanual reaching, joints swapped between arms (paper Fig. 6)",
+        task="bimanual",
+        methods=(
+            (("groups", "four"), "original: (1l-4l) (5l 6l) (1r-4r) (5r 6r)"),
+            (("groups", "swap4"), "Swap4: (1l 2l 2r 4l) (5l 5r) (1r 3l 3r 4r) (6l 6r)"),
+            (("groups", "swap5"), "Swap5: (1l 6r 2r 4l) (3r 6l) (1r 3l 5l 4r) (5r 2l)"),
+        ),
+        reference=("groups", "four"),
+    ),
+}
+
+
+def experiment(name: str) -> Experiment:
+    """The experiment called ``name``; ``ValueError`` listing the known names otherwise."""
+    try:
+        return EXPERIMENTS[name]
+    except KeyError:
+        raise ValueError(f"unknown experiment {name!r}; known: {', '.join(EXPERIMENTS)}") from None
+
+
+def specs(name: str, *, seeds: int, iterations: int, profile: str) -> list[RunSpec]:
+    """The runs of an experiment, checked (``ValueError`` for a bad setting)."""
+    if int(seeds) != seeds or seeds < 1:
+        raise ValueError(f"seeds must be an integer >= 1, got {seeds}")
+    exp = experiment(name)
+    runs = [
+        RunSpec(
+            task=exp.task,
+            algorithm=algorithm,
+            grouping=grouping,
+            seed=seed,
+            iterations=iterations,
+            rollouts=exp.rollouts,
+            keep=exp.keep,
+            profile=profile,
+        )
+        for (algorithm, grouping), _ in exp.methods
+        for seed in range(seeds)
+    ]
+    check_sweep(runs)
+    return runs
+
+
+def reproduce(
+    name: str,
+    out: Path,
+    *,
+    seeds: int = 10,
+    iterations: int = 100,
+    profile: str = "default",
+    workers: int = 1,
+    progress: Callable[[int], None] | None = None,
+) -> list[dict[str, Any]]:
+    """Run the experiment ``name`` and write its results, summary and figure into ``out``.
+
+    Returns the summary rows (see :func:`groupps.experiments.summary.summarise`).
+    """
+    exp = experiment(name)
+    runs = specs(name, seeds=seeds, iterations=iterations, profile=profile)
+    metric = runs[0].build()[0].metric
+    rows = run_sweep(runs, out, workers=workers, progress=progress)
+    summary = summarise(rows, metric, reference=exp.reference)
+    labels = dict(exp.methods)
+    for entry in summary:
+        entry["method"] = labels[(entry["algorithm"], entry["grouping"])]
+        entry["profile"] = profile
+    columns = ["method", "profile", *(k for k in summary[0] if k not in ("method", "profile"))]
+    store.write_csv(Path(out) / "summary.csv", summary, columns)
+    fig = learning_curves(
+        rows,
+        metric,
+        exp.methods,
+        title=f"{exp.title}, profile '{profile}': mean ± std over seeds",
+        ylabel=f"{metric.replace('_', ' ')} of the mean policy",
+        rollouts_per_iteration=exp.rollouts,
+    )
+    save_figure(fig, Path(out) / name)
+    return summary

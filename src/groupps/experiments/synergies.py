@@ -1,0 +1,104 @@
+"""What GrouPS found: the factors of W, which groups each one is active in, and a figure of W.
+
+The activity rule: the ARD prior gives the weights of factor k in group m the standard deviation
+``scale[m, k] = E[alpha_mk] ** -0.5``. Factor k is *active* in group m when
+``scale[m, k] >= threshold * scale.max()`` (default threshold 0.1: within a factor of ten of the
+strongest factor-group pair). A factor active in two or more groups is *shared*, in exactly one
+*specific*, in none *off*; the effective latent dimension is the number of factors active anywhere.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+from matplotlib.figure import Figure
+from numpy.typing import ArrayLike, NDArray
+
+DEFAULT_THRESHOLD = 0.1
+
+
+def factor_activity(alpha: ArrayLike, threshold: float = DEFAULT_THRESHOLD) -> NDArray[np.bool_]:
+    """Which factors are active in which groups, shape (G, K), from E[alpha] (G, K)."""
+    a = np.asarray(alpha, dtype=np.float64)
+    if a.ndim != 2 or not np.all(np.isfinite(a)) or np.any(a <= 0):
+        raise ValueError(f"alpha must be a (G, K) array of finite positive values, got shape {a.shape}")
+    if not 0 < threshold <= 1:
+        raise ValueError(f"threshold must be in (0, 1], got {threshold}")
+    scale = a**-0.5
+    return scale >= threshold * scale.max()
+
+
+def classify(active: NDArray[np.bool_]) -> list[str]:
+    """``"shared"``, ``"specific"`` or ``"off"`` for every factor (column of ``active`` (G, K))."""
+    counts = active.sum(axis=0)
+    return ["shared" if c >= 2 else "specific" if c == 1 else "off" for c in counts]
+
+
+def group_members(group_of: ArrayLike, joint_names: Sequence[str]) -> dict[str, str]:
+    """Short group names (``g1``, ``g2``, ...) and their joints, for example ``{"g1": "1l 2l 3l 4l"}``."""
+    group_of = np.asarray(group_of)
+    return {
+        f"g{m + 1}": " ".join(joint_names[d] for d in np.flatnonzero(group_of == m))
+        for m in range(int(group_of.max()) + 1)
+    }
+
+
+def activity_table(
+    alpha: ArrayLike, group_of: ArrayLike, joint_names: Sequence[str], threshold: float = DEFAULT_THRESHOLD
+) -> list[dict[str, Any]]:
+    """One row per factor: ``factor`` (1-based), ``kind``, ``active_in`` (short group names, see
+    :func:`group_members`) and ``scale g1``, ``scale g2``, ... for every group."""
+    a = np.asarray(alpha, dtype=np.float64)
+    active = factor_activity(a, threshold)
+    labels = list(group_members(group_of, joint_names))
+    if len(labels) != a.shape[0]:
+        raise ValueError(f"alpha has {a.shape[0]} groups but group_of names {len(labels)}")
+    rows = []
+    for k, kind in enumerate(classify(active)):
+        row: dict[str, Any] = {
+            "factor": k + 1,
+            "kind": kind,
+            "active_in": " ".join(label for label, on in zip(labels, active[:, k], strict=True) if on),
+        }
+        row.update({f"scale {label}": float(a[m, k] ** -0.5) for m, label in enumerate(labels)})
+        rows.append(row)
+    return rows
+
+
+def effective_latent_dim(alpha: ArrayLike, threshold: float = DEFAULT_THRESHOLD) -> int:
+    """The number of factors active in at least one group."""
+    return int(factor_activity(alpha, threshold).any(axis=0).sum())
+
+
+def synergy_figure(
+    w: ArrayLike, group_of: ArrayLike, joint_names: Sequence[str], *, title: str = "W"
+) -> Figure:
+    """W as the paper's Fig. 1 draws it: rows are action dimensions ordered by group and labelled
+    with joint names, columns are factors, colour is |W|, lines mark the group boundaries.
+
+    Parameters
+    ----------
+    w : (D, K), group_of : (D,), joint_names : D labels
+    """
+    w = np.asarray(w, dtype=np.float64)
+    group_of = np.asarray(group_of)
+    if w.ndim != 2 or group_of.shape != (w.shape[0],) or len(joint_names) != w.shape[0]:
+        raise ValueError(
+            f"W (D, K), group_of (D,) and D joint names must agree, got {w.shape}, {group_of.shape}"
+        )
+    order = np.argsort(group_of, kind="stable")
+    fig = Figure(figsize=(1.2 + 0.55 * w.shape[1], 1.0 + 0.3 * w.shape[0]), layout="constrained")
+    ax = fig.add_subplot()
+    image = ax.imshow(np.abs(w[order]), cmap="Greys", aspect="auto", interpolation="nearest")
+    fig.colorbar(image, ax=ax, label="|W|")
+    ax.set_yticks(range(w.shape[0]), [joint_names[d] for d in order])
+    ax.set_xticks(range(w.shape[1]), [str(k + 1) for k in range(w.shape[1])])
+    ax.set_xlabel("factor")
+    ax.set_ylabel("joint (ordered by group)")
+    ax.set_title(title)
+    sizes = np.bincount(group_of)
+    for boundary in np.cumsum(sizes)[:-1]:
+        ax.axhline(boundary - 0.5, color="tab:red", linewidth=1.5)
+    return fig
