@@ -17,7 +17,7 @@ USES_GROUPS = False
 
 PROFILES: dict[str, dict[str, Any]] = {
     "paper": dict(variance=10**1.5, learning_rate=0.5, selection="best"),
-    "default": dict(variance=0.35, learning_rate=5.0, selection="all"),
+    "default": dict(variance=1.0, learning_rate=5.0, selection="all"),
 }
 """``paper``: variance 10^1.5, learning rate 0.5 and the best rollouts only, as in the paper;
 ``default``: see the README."""

@@ -2,9 +2,15 @@
 
 The activity rule: the ARD prior gives the weights of factor k in group m the standard deviation
 ``scale[m, k] = E[alpha_mk] ** -0.5``. Factor k is *active* in group m when
-``scale[m, k] >= threshold * scale.max()`` (default threshold 0.1: within a factor of ten of the
-strongest factor-group pair). A factor active in two or more groups is *shared*, in exactly one
-*specific*, in none *off*; the effective latent dimension is the number of factors active anywhere.
+``scale[m, k] >= threshold * scale.max()``. A factor active in two or more groups is *shared*, in
+exactly one *specific*, in none *off*; the effective latent dimension is the number of factors
+active anywhere.
+
+Why the default threshold is 0.3: a factor whose posterior mean weights are exactly zero in a group
+does not reach scale 0, because E[alpha] also sees the posterior variance of W. On the bimanual runs
+of the default profile such factors sit at 0.12 to 0.18 of the largest scale, so a threshold must be
+well above that to call them off; at 0.3, factors with weights under about a quarter of the strongest
+factor's are called off too.
 """
 
 from __future__ import annotations
@@ -16,7 +22,7 @@ import numpy as np
 from matplotlib.figure import Figure
 from numpy.typing import ArrayLike, NDArray
 
-DEFAULT_THRESHOLD = 0.1
+DEFAULT_THRESHOLD = 0.3
 
 
 def factor_activity(alpha: ArrayLike, threshold: float = DEFAULT_THRESHOLD) -> NDArray[np.bool_]:
