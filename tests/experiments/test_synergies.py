@@ -39,8 +39,9 @@ def test_activity_table_rows():
     names = ["a", "b", "c", "d", "e"]
     group_of = [0, 0, 1, 2, 2]
     assert group_members(group_of, names) == {"g1": "a b", "g2": "c", "g3": "d e"}
-    rows = activity_table(ALPHA, group_of, names)
+    rows = activity_table(ALPHA, group_of, names, threshold=0.1)
     assert [r["kind"] for r in rows] == ["shared", "specific", "off", "specific"]
+    assert [r["kind"] for r in activity_table(ALPHA, group_of, names)] == ["shared", "specific", "off", "off"]
     assert rows[0]["active_in"] == "g1 g2" and rows[2]["active_in"] == ""
     assert rows[1]["scale g3"] == pytest.approx(0.5)
     with pytest.raises(ValueError, match="alpha has 3 groups but group_of names 2"):
