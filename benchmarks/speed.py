@@ -1,0 +1,175 @@
+"""Speed and memory of the GrouPS update (run on demand, not a test).
+
+    python benchmarks/speed.py [--skip-fig4] [--repeat 7]
+
+Writes ``benchmarks/results/speed.json`` and prints a table:
+
+a. one GrouPS update at the paper's size (15 kept rollouts, T = 25, D = 12, p = 11, K = 6), with
+   exactly 20 inner sweeps and with the convergence stop, against pycma's ``tell`` on the same
+   132-dimensional problem with population 30; the ratio is measured in the same run;
+b. the update's time and peak memory (tracemalloc) as D, T and the number of rollouts grow tenfold
+   twice (the other sizes at the paper's values; groups of 4 action dimensions);
+c. the wall time of ``groupps reproduce fig4`` at its default size on 2 workers.
+
+Times are medians over ``--repeat`` runs; this machine is shared, so compare ratios, not seconds.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import platform
+import tempfile
+import time
+import tracemalloc
+from collections.abc import Callable
+from pathlib import Path
+
+import cma
+import numpy as np
+
+from groupps.algorithms import vb
+from groupps.experiments.reproduce import reproduce
+from groupps.features import gaussian_time_features
+from groupps.grouping import Grouping
+
+RESULTS = Path(__file__).parent / "results" / "speed.json"
+
+
+def median_time(fn: Callable[[], object], repeat: int, setup: Callable[[], object] | None = None) -> float:
+    """Median wall time of ``fn()`` in seconds, after one warm-up call; ``setup()`` runs untimed
+    before every call."""
+    times = []
+    for _ in range(repeat + 1):
+        if setup is not None:
+            setup()
+        start = time.perf_counter()
+        fn()
+        times.append(time.perf_counter() - start)
+    return float(np.median(times[1:]))
+
+
+def peak_memory(fn: Callable[[], object]) -> int:
+    """Peak bytes allocated (tracemalloc, numpy included) while ``fn()`` runs."""
+    tracemalloc.start()
+    fn()
+    _, peak = tracemalloc.get_traced_memory()
+    tracemalloc.stop()
+    return int(peak)
+
+
+def update_problem(rollouts: int = 30, steps: int = 25, dim: int = 12, n_features: int = 11, latent: int = 6):
+    """A GrouPS update's inputs: the kept half of ``rollouts`` controllers' actions and a start point."""
+    rng = np.random.default_rng(0)
+    kept = rollouts // 2
+    phi = gaussian_time_features(steps, np.linspace(-0.1 * steps, 1.1 * steps, n_features), steps / 8)
+    grouping = Grouping.from_lists([list(range(i, min(i + 4, dim))) for i in range(0, dim, 4)])
+    w = 0.3 * rng.standard_normal((dim, latent))
+    controllers = w @ rng.standard_normal((kept, latent, n_features)) + 0.3 * rng.standard_normal(
+        (kept, dim, n_features)
+    )
+    actions = np.einsum("hdp,tp->htd", controllers, phi)
+    weights = rng.uniform(0.5, 1.5, kept)
+    g = grouping.n_groups
+    start = (np.zeros((dim, n_features)), w, np.full(g, 10.0), np.ones((g, latent)))
+    return actions, phi, weights, grouping, start
+
+
+def groups_update(problem, tol: float | None) -> Callable[[], vb.GFAPosterior]:
+    """One GrouPS update (building the data, initialising q, the sweeps) as a callable."""
+    actions, phi, weights, grouping, (m, w, tau, alpha) = problem
+
+    def update() -> vb.GFAPosterior:
+        data = vb.GFAData.build(actions, phi, weights, grouping)
+        priors = vb.Priors(m, a_alpha=1e-3, b_alpha=1e-3, a_tau=10.0, b_tau=10.0)
+        post = vb.initial_posterior(data, m, w, tau, alpha, priors)
+        return vb.fit_posterior(post, data, priors, max_sweeps=20, tol=tol)
+
+    return update
+
+
+def cma_tell(dim: int = 132, popsize: int = 30) -> tuple[Callable[[], None], Callable[[], None]]:
+    """pycma's tell on a sphere, and an untimed setup that asks for a fresh population."""
+    es = cma.CMAEvolutionStrategy(np.zeros(dim), 0.5, {"popsize": popsize, "verbose": -9, "seed": 1})
+    state: dict[str, list] = {}
+
+    def ask() -> None:
+        state["x"] = es.ask()
+        state["f"] = [float(np.sum(x**2)) for x in state["x"]]
+
+    def tell() -> None:
+        es.tell(state["x"], state["f"])
+
+    return tell, ask
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
+    parser.add_argument("--repeat", type=int, default=7)
+    parser.add_argument("--skip-fig4", action="store_true")
+    args = parser.parse_args()
+    results: dict[str, object] = {
+        "machine": {"python": platform.python_version(), "numpy": np.__version__, "cma": cma.__version__},
+    }
+    paper = update_problem()
+    t20 = median_time(groups_update(paper, None), args.repeat)
+    tstop = median_time(groups_update(paper, 1e-6), args.repeat)
+    tell, ask = cma_tell()
+    tcma = median_time(tell, args.repeat * 5, setup=ask)
+    sweeps = len(groups_update(paper, 1e-6)().elbo)
+    results["paper_size"] = {
+        "groups_20_sweeps_s": t20,
+        "groups_convergence_stop_s": tstop,
+        "convergence_stop_sweeps": sweeps,
+        "pycma_tell_s": tcma,
+        "ratio_20_sweeps": t20 / tcma,
+        "ratio_convergence_stop": tstop / tcma,
+    }
+    print(
+        f"a. GrouPS update, 20 sweeps: {t20 * 1e3:.2f} ms; with the stop ({sweeps} sweeps): {tstop * 1e3:.2f} ms"
+    )
+    print(
+        f"   pycma tell (132-d, population 30): {tcma * 1e3:.2f} ms; ratios {t20 / tcma:.2f} and {tstop / tcma:.2f}"
+    )
+    scaling = []
+    for name, sizes in (("dim", (12, 120, 1200)), ("steps", (25, 250, 2500)), ("rollouts", (30, 300, 3000))):
+        base = None
+        for size in sizes:
+            problem = update_problem(**{name: size})
+            update = groups_update(problem, None)
+            seconds = median_time(update, max(2, args.repeat // 2))
+            memory = peak_memory(update)
+            data_bytes = problem[0].nbytes
+            base = base or (seconds, memory)
+            row = {
+                "grows": name,
+                "size": size,
+                "seconds": seconds,
+                "time_ratio": seconds / base[0],
+                "peak_bytes": memory,
+                "memory_ratio": memory / base[1],
+                "actions_bytes": data_bytes,
+            }
+            scaling.append(row)
+            print(
+                f"b. {name:8s} {size:5d}: {seconds * 1e3:9.2f} ms (x{row['time_ratio']:7.1f}), "
+                f"peak {memory / 2**20:8.2f} MiB (x{row['memory_ratio']:6.1f}), actions {data_bytes / 2**20:.2f} MiB"
+            )
+    results["scaling"] = scaling
+    if not args.skip_fig4:
+        with tempfile.TemporaryDirectory() as out:
+            start = time.perf_counter()
+            reproduce("fig4", Path(out), workers=2)
+            results["fig4_wall_s"] = time.perf_counter() - start
+        print(
+            f"c. groupps reproduce fig4 (7 methods x 10 seeds x 100 iterations, 2 workers): {results['fig4_wall_s']:.1f} s"
+        )
+    RESULTS.parent.mkdir(exist_ok=True)
+    RESULTS.write_text(json.dumps(results, indent=2) + "\n")
+    print(f"wrote {RESULTS}")
+
+
+if __name__ == "__main__":
+    main()
