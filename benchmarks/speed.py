@@ -128,10 +128,12 @@ def main() -> None:
         "ratio_convergence_stop": tstop / tcma,
     }
     print(
-        f"a. GrouPS update, 20 sweeps: {t20 * 1e3:.2f} ms; with the stop ({sweeps} sweeps): {tstop * 1e3:.2f} ms"
+        f"a. GrouPS update, 20 sweeps: {t20 * 1e3:.2f} ms; "
+        f"with the stop ({sweeps} sweeps): {tstop * 1e3:.2f} ms"
     )
     print(
-        f"   pycma tell (132-d, population 30): {tcma * 1e3:.2f} ms; ratios {t20 / tcma:.2f} and {tstop / tcma:.2f}"
+        f"   pycma tell (132-d, population 30): {tcma * 1e3:.2f} ms; "
+        f"ratios {t20 / tcma:.2f} and {tstop / tcma:.2f}"
     )
     scaling = []
     for name, sizes in (("dim", (12, 120, 1200)), ("steps", (25, 250, 2500)), ("rollouts", (30, 300, 3000))):
@@ -155,7 +157,8 @@ def main() -> None:
             scaling.append(row)
             print(
                 f"b. {name:8s} {size:5d}: {seconds * 1e3:9.2f} ms (x{row['time_ratio']:7.1f}), "
-                f"peak {memory / 2**20:8.2f} MiB (x{row['memory_ratio']:6.1f}), actions {data_bytes / 2**20:.2f} MiB"
+                f"peak {memory / 2**20:8.2f} MiB (x{row['memory_ratio']:6.1f}), "
+                f"actions {data_bytes / 2**20:.2f} MiB"
             )
     results["scaling"] = scaling
     if not args.skip_fig4:
@@ -164,7 +167,8 @@ def main() -> None:
             reproduce("fig4", Path(out), workers=2)
             results["fig4_wall_s"] = time.perf_counter() - start
         print(
-            f"c. groupps reproduce fig4 (7 methods x 10 seeds x 100 iterations, 2 workers): {results['fig4_wall_s']:.1f} s"
+            "c. groupps reproduce fig4 (7 methods x 10 seeds x 100 iterations, 2 workers): "
+            f"{results['fig4_wall_s']:.1f} s"
         )
     RESULTS.parent.mkdir(exist_ok=True)
     RESULTS.write_text(json.dumps(results, indent=2) + "\n")

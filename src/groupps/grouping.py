@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 from numpy.typing import NDArray
@@ -62,12 +63,12 @@ class Grouping:
         """G, the number of groups."""
         return len(self.groups)
 
-    @property
+    @cached_property
     def sizes(self) -> NDArray[np.int64]:
         """D_m for every group, shape (G,)."""
         return np.array([len(g) for g in self.groups], dtype=np.int64)
 
-    @property
+    @cached_property
     def group_of(self) -> NDArray[np.int64]:
         """The group of every action dimension, shape (D,)."""
         out = np.empty(self.action_dim, dtype=np.int64)

@@ -122,7 +122,7 @@ def _sample_squared_residual(post, data, rng, draws):
         z = post.z_mean + np.sqrt(s)[..., None] * (rng.standard_normal(post.z_mean.shape) @ chol_z.T)
         misfit = data.actions - np.einsum("ntk,dk->ntd", z, w) - np.einsum("ntp,dp->ntd", data.features, m)
         per_dim = np.einsum("nt,ntd->d", data.step_weight, misfit**2)
-        totals[i] = data.membership @ per_dim
+        totals[i] = data.group_sum(per_dim)
     return totals
 
 

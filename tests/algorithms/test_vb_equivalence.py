@@ -7,8 +7,8 @@ import pytest
 
 from groupps.algorithms import vb
 
-from .vb_reference import sweep as reference_sweep
 from .test_vb import GROUPINGS, make_problem
+from .vb_reference import sweep as reference_sweep
 
 ARRAYS = [f.name for f in fields(vb.GFAPosterior) if f.name != "elbo"]
 

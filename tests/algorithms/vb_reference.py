@@ -27,7 +27,14 @@ def sweep(a, phi, omega, groups, prior, q):
         for j in group:
             rhs = prior["m_prior"][j] / prior["sigma2"]
             for n, t in steps:
-                rhs = rhs + etau()[m] * omega[n] * phi[n, t] * (a[n, t, j] - q["w_mean"][j] @ q["z_mean"][n, t]) / s[n, t]
+                rhs = (
+                    rhs
+                    + etau()[m]
+                    * omega[n]
+                    * phi[n, t]
+                    * (a[n, t, j] - q["w_mean"][j] @ q["z_mean"][n, t])
+                    / s[n, t]
+                )
             q["m_mean"][j] = cov @ rhs
     # q(W)
     for m, group in enumerate(groups):
@@ -40,7 +47,13 @@ def sweep(a, phi, omega, groups, prior, q):
         for j in group:
             rhs = np.zeros(k)
             for n, t in steps:
-                rhs += etau()[m] * omega[n] * q["z_mean"][n, t] * (a[n, t, j] - q["m_mean"][j] @ phi[n, t]) / s[n, t]
+                rhs += (
+                    etau()[m]
+                    * omega[n]
+                    * q["z_mean"][n, t]
+                    * (a[n, t, j] - q["m_mean"][j] @ phi[n, t])
+                    / s[n, t]
+                )
             q["w_mean"][j] = cov @ rhs
     # q(z)
     precision = np.eye(k)
@@ -75,4 +88,3 @@ def sweep(a, phi, omega, groups, prior, q):
         q["tau_shape"][m] = prior["a_tau"] + len(group) * n_steps * omega.sum() / 2
         q["tau_rate"][m] = prior["b_tau"] + b / 2
     return q
-

@@ -72,8 +72,13 @@ class GFAData:
     step_weight : (N, T) omega_h / s_ht
     weighted_steps : T * sum_h omega_h, the weighted count of time steps
     feature_gram : (p, p) sum_h omega_h sum_t phi_ht phi_ht^T / s_ht
+    gram_eigenvalues : (p,), gram_eigenvectors : (p, p) of feature_gram: every group's q(M)
+        precision I / sigma2 + tau_m feature_gram shares these eigenvectors
     log_2pi_s : sum_h omega_h sum_t log(2 pi s_ht)
-    membership : (G, D) one-hot matrix, membership[m, d] = 1 if dimension d is in group m
+    flat_actions : (N T, D), flat_features : (N T, p), flat_step_weight : (N T,): rollouts and steps
+        flattened into one axis, so that the sums over them are matrix products
+    group_order : (D,) the action dimensions sorted by group; group_starts : (G,) where each group
+        begins in that order (for :meth:`group_sum`)
     """
 
     actions: Array
@@ -83,8 +88,14 @@ class GFAData:
     step_weight: Array
     weighted_steps: float
     feature_gram: Array
+    gram_eigenvalues: Array
+    gram_eigenvectors: Array
     log_2pi_s: float
-    membership: Array
+    flat_actions: Array
+    flat_features: Array
+    flat_step_weight: Array
+    group_order: NDArray[np.intp]
+    group_starts: NDArray[np.intp]
 
     @classmethod
     def build(
@@ -125,8 +136,11 @@ class GFAData:
             raise ValueError("weights must be finite, non-negative and not all zero")
         s = np.einsum("ntp,ntp->nt", phi, phi)
         step_weight = w[:, None] / s
-        membership = np.zeros((grouping.n_groups, d))
-        membership[grouping.group_of, np.arange(d)] = 1.0
+        flat_features = phi.reshape(n * t, -1)
+        flat_step_weight = step_weight.reshape(-1)
+        order = np.argsort(grouping.group_of, kind="stable")
+        feature_gram = (flat_features * flat_step_weight[:, None]).T @ flat_features
+        eigenvalues, eigenvectors = np.linalg.eigh(feature_gram)
         return cls(
             actions=a,
             features=phi,
@@ -134,10 +148,20 @@ class GFAData:
             grouping=grouping,
             step_weight=step_weight,
             weighted_steps=float(t * w.sum()),
-            feature_gram=np.einsum("nt,ntp,ntq->pq", step_weight, phi, phi),
+            feature_gram=feature_gram,
+            gram_eigenvalues=np.clip(eigenvalues, 0.0, None),
+            gram_eigenvectors=eigenvectors,
             log_2pi_s=float(np.sum(w[:, None] * np.log(2 * np.pi * s))),
-            membership=membership,
+            flat_actions=a.reshape(n * t, d),
+            flat_features=flat_features,
+            flat_step_weight=flat_step_weight,
+            group_order=order,
+            group_starts=np.concatenate([[0], np.cumsum(grouping.sizes)[:-1]]).astype(np.intp),
         )
+
+    def group_sum(self, x: Array) -> Array:
+        """Sums of ``x`` (D, ...) over the action dimensions of every group, shape (G, ...)."""
+        return np.add.reduceat(x[self.group_order], self.group_starts, axis=0)
 
 
 @dataclass(frozen=True)
@@ -200,22 +224,35 @@ def _logdet(cov: Array) -> Array:
     return logdet
 
 
+def _flat_z(post: GFAPosterior) -> Array:
+    """E[z], rollouts and steps flattened, shape (N T, K)."""
+    return post.z_mean.reshape(-1, post.latent_dim)
+
+
 def _residual_of_mean(post: GFAPosterior, data: GFAData) -> Array:
-    """a_ht - E[M] phi_ht, shape (N, T, D)."""
-    return data.actions - np.einsum("ntp,dp->ntd", data.features, post.m_mean)
+    """a_ht - E[M] phi_ht, flattened, shape (N T, D)."""
+    return data.flat_actions - data.flat_features @ post.m_mean.T
 
 
 def latent_gram(post: GFAPosterior, data: GFAData) -> Array:
     """sum_h omega_h sum_t E[z_ht z_ht^T] / s_ht, shape (K, K)."""
-    outer = np.einsum("nt,ntk,ntl->kl", data.step_weight, post.z_mean, post.z_mean)
-    return outer + data.weighted_steps * post.z_scale
+    z = _flat_z(post)
+    return (z * data.flat_step_weight[:, None]).T @ z + data.weighted_steps * post.z_scale
+
+
+def _group_outer(w: Array, data: GFAData) -> Array:
+    """E[W^(m)]^T E[W^(m)] for every group, shape (G, K, K), from w (D, K)."""
+    return data.group_sum(w[:, :, None] * w[:, None, :])
 
 
 def _expected_wtw(post: GFAPosterior, data: GFAData) -> Array:
     """E[W^(m)T W^(m)] for every group, shape (G, K, K)."""
-    sizes = data.grouping.sizes
-    outer = np.einsum("gd,dk,dl->gkl", data.membership, post.w_mean, post.w_mean)
-    return outer + sizes[:, None, None] * post.w_cov
+    return _group_outer(post.w_mean, data) + data.grouping.sizes[:, None, None] * post.w_cov
+
+
+def _expected_w_sq(post: GFAPosterior, data: GFAData) -> Array:
+    """sum over group m's rows of E[W_jk^2], shape (G, K)."""
+    return data.group_sum(post.w_mean**2) + data.grouping.sizes[:, None] * np.diagonal(post.w_cov, 0, 1, 2)
 
 
 def initial_posterior(
@@ -269,16 +306,21 @@ def initial_posterior(
 
 
 def update_m(post: GFAPosterior, data: GFAData, priors: Priors) -> GFAPosterior:
-    """q(M): rows of group m ~ N(mu_j, Sigma_m) (paper Eqs. 16-18)."""
+    """q(M): rows of group m ~ N(mu_j, Sigma_m) (paper Eqs. 16-18).
+
+    Sigma_m^-1 = I / sigma2 + tau_m C with the same C for every group, so one eigendecomposition
+    C = U diag(lambda) U^T (done once per data set) gives Sigma_m = U diag(1 / (1/sigma2 +
+    tau_m lambda)) U^T, and every row's mean costs two products with U.
+    """
     tau = post.tau_mean
-    p = data.features.shape[2]
-    precision = np.eye(p) / priors.sigma2 + tau[:, None, None] * data.feature_gram
-    cov = _spd_inverse(precision)
-    residual = data.actions - np.einsum("ntk,dk->ntd", post.z_mean, post.w_mean)
-    moment = np.einsum("nt,ntd,ntp->dp", data.step_weight, residual, data.features)
+    u, lam = data.gram_eigenvectors, data.gram_eigenvalues
+    spectrum = 1.0 / (1.0 / priors.sigma2 + tau[:, None] * lam)  # (G, p): eigenvalues of Sigma_m
+    cov = (u * spectrum[:, None, :]) @ u.T
+    residual = data.flat_actions - _flat_z(post) @ post.w_mean.T
+    moment = (residual * data.flat_step_weight[:, None]).T @ data.flat_features
     group_of = data.grouping.group_of
     rhs = priors.m_prior / priors.sigma2 + tau[group_of, None] * moment
-    mean = np.einsum("dpq,dq->dp", cov[group_of], rhs)
+    mean = ((rhs @ u) * spectrum[group_of]) @ u.T
     return replace(post, m_mean=mean, m_cov=cov)
 
 
@@ -290,7 +332,7 @@ def update_w(post: GFAPosterior, data: GFAData, priors: Priors) -> GFAPosterior:
     precision = alpha_diag + tau[:, None, None] * latent_gram(post, data)
     cov = _spd_inverse(precision)
     residual = _residual_of_mean(post, data)
-    moment = np.einsum("nt,ntd,ntk->dk", data.step_weight, residual, post.z_mean)
+    moment = (residual * data.flat_step_weight[:, None]).T @ _flat_z(post)
     group_of = data.grouping.group_of
     mean = np.einsum("dkl,dl->dk", cov[group_of], tau[group_of, None] * moment)
     return replace(post, w_mean=mean, w_cov=cov)
@@ -303,17 +345,15 @@ def update_z(post: GFAPosterior, data: GFAData, priors: Priors) -> GFAPosterior:
     scale = _spd_inverse(np.eye(k) + np.einsum("g,gkl->kl", tau, _expected_wtw(post, data)))
     tau_dim = tau[data.grouping.group_of]
     mean = (_residual_of_mean(post, data) * tau_dim) @ post.w_mean @ scale
-    return replace(post, z_mean=mean, z_scale=scale)
+    return replace(post, z_mean=mean.reshape(post.z_mean.shape), z_scale=scale)
 
 
 def update_alpha(post: GFAPosterior, data: GFAData, priors: Priors) -> GFAPosterior:
     """q(alpha_mk) = Gamma(a_alpha + D_m / 2, b_alpha + E[w_k^(m)T w_k^(m)] / 2) (Eqs. 12-14)."""
-    sizes = data.grouping.sizes
-    sq_norm = data.membership @ post.w_mean**2 + sizes[:, None] * np.diagonal(post.w_cov, 0, 1, 2)
     return replace(
         post,
-        alpha_shape=priors.a_alpha + sizes / 2.0,
-        alpha_rate=priors.b_alpha + sq_norm / 2.0,
+        alpha_shape=priors.a_alpha + data.grouping.sizes / 2.0,
+        alpha_rate=priors.b_alpha + _expected_w_sq(post, data) / 2.0,
     )
 
 
@@ -327,21 +367,27 @@ def expected_squared_residual(post: GFAPosterior, data: GFAData) -> Array:
 
     which is the same number but does not cancel catastrophically when W is large.
     """
-    misfit = _residual_of_mean(post, data) - np.einsum("ntk,dk->ntd", post.z_mean, post.w_mean)
-    per_dim = np.einsum("nt,ntd->d", data.step_weight, misfit**2)
-    w_outer = np.einsum("gd,dk,dl->gkl", data.membership, post.w_mean, post.w_mean)
-    latent_cov = data.weighted_steps * np.einsum("gkl,kl->g", w_outer, post.z_scale)
+    misfit = _residual_of_mean(post, data) - _flat_z(post) @ post.w_mean.T
+    per_dim = data.flat_step_weight @ misfit**2
+    latent_cov = data.weighted_steps * np.einsum("gkl,kl->g", _group_outer(post.w_mean, data), post.z_scale)
     w_cov = np.einsum("gkl,kl->g", post.w_cov, latent_gram(post, data))
     m_cov = np.einsum("gpq,pq->g", post.m_cov, data.feature_gram)
-    return data.membership @ per_dim + latent_cov + data.grouping.sizes * (w_cov + m_cov)
+    return data.group_sum(per_dim) + latent_cov + data.grouping.sizes * (w_cov + m_cov)
 
 
-def update_tau(post: GFAPosterior, data: GFAData, priors: Priors) -> GFAPosterior:
-    """q(tau_m) = Gamma(a_tau + D_m T sum(omega) / 2, b_tau + b'_m / 2) (paper Eq. 25)."""
+def update_tau(
+    post: GFAPosterior, data: GFAData, priors: Priors, squared_residual: Array | None = None
+) -> GFAPosterior:
+    """q(tau_m) = Gamma(a_tau + D_m T sum(omega) / 2, b_tau + b'_m / 2) (paper Eq. 25).
+
+    ``squared_residual`` is b'_m if already computed for ``post`` (see :func:`fit_posterior`).
+    """
+    if squared_residual is None:
+        squared_residual = expected_squared_residual(post, data)
     return replace(
         post,
         tau_shape=priors.a_tau + data.grouping.sizes * data.weighted_steps / 2.0,
-        tau_rate=priors.b_tau + expected_squared_residual(post, data) / 2.0,
+        tau_rate=priors.b_tau + squared_residual / 2.0,
     )
 
 
@@ -357,12 +403,15 @@ def gamma_kl(shape: ArrayLike, rate: ArrayLike, prior_shape: float, prior_rate: 
     )
 
 
-def elbo(post: GFAPosterior, data: GFAData, priors: Priors) -> float:
+def elbo(post: GFAPosterior, data: GFAData, priors: Priors, squared_residual: Array | None = None) -> float:
     """The evidence lower bound of the weighted model under ``post``.
 
     Every factor must be a proper distribution (covariances positive definite), which holds after
-    one sweep of updates from :func:`initial_posterior`.
+    one sweep of updates from :func:`initial_posterior`. ``squared_residual`` is b'_m if already
+    computed for ``post``'s q(M), q(W) and q(Z).
     """
+    if squared_residual is None:
+        squared_residual = expected_squared_residual(post, data)
     sizes = data.grouping.sizes
     k = post.latent_dim
     p = data.features.shape[2]
@@ -371,9 +420,9 @@ def elbo(post: GFAPosterior, data: GFAData, priors: Priors) -> float:
     likelihood = np.sum(
         -sizes / 2.0 * data.log_2pi_s
         + sizes / 2.0 * data.weighted_steps * log_tau
-        - tau_mean / 2.0 * expected_squared_residual(post, data)
+        - tau_mean / 2.0 * squared_residual
     )
-    z_sq = np.einsum("nt,ntk,ntk->", data.step_weight, post.z_mean, post.z_mean)
+    z_sq = data.flat_step_weight @ np.sum(_flat_z(post) ** 2, axis=1)
     latent = (
         data.weighted_steps * (k / 2.0 - np.trace(post.z_scale) / 2.0 + _logdet(post.z_scale) / 2.0)
         - z_sq / 2.0
@@ -390,7 +439,7 @@ def elbo(post: GFAPosterior, data: GFAData, priors: Priors) -> float:
     ) + m_dev / (2 * priors.sigma2)
     alpha_mean = post.alpha_mean
     log_alpha = digamma(post.alpha_shape)[:, None] - np.log(post.alpha_rate)
-    w_sq = data.membership @ post.w_mean**2 + sizes[:, None] * np.diagonal(post.w_cov, 0, 1, 2)
+    w_sq = _expected_w_sq(post, data)
     w_term = np.sum(
         sizes / 2.0 * log_alpha.sum(axis=1)
         - sizes * k / 2.0 * np.log(2 * np.pi)
@@ -431,8 +480,13 @@ def fit_posterior(
         raise ValueError(f"tol must be >= 0 or None, got {tol}")
     history: list[float] = []
     for _ in range(max_sweeps):
-        post = sweep(post, data, priors)
-        history.append(elbo(post, data, priors))
+        for update in UPDATES[:-1]:
+            post = update(post, data, priors)
+        # q(tau)'s statistic b' depends on q(M), q(W), q(Z) only, which the tau update leaves as
+        # they are: the ELBO after the sweep reuses it instead of computing it a second time.
+        squared_residual = expected_squared_residual(post, data)
+        post = update_tau(post, data, priors, squared_residual)
+        history.append(elbo(post, data, priors, squared_residual))
         if (
             tol is not None
             and len(history) > 1

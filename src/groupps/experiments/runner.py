@@ -20,6 +20,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from threadpoolctl import threadpool_limits
 
 from groupps.algorithms import Optimizer, make_optimizer, uses_groups
 from groupps.experiments import store
@@ -161,6 +162,13 @@ def _run_and_save(spec: RunSpec, out: Path) -> RunResult:
     return result
 
 
+def _single_blas_thread() -> None:
+    """Worker initialiser. The updates multiply small matrices, where BLAS threads only compete:
+    two workers with two BLAS threads each on two cores took 65 s for fig4, one thread each 24 s.
+    Runs of a sweep always use one thread, so their numbers do not depend on the worker count."""
+    threadpool_limits(limits=1, user_api="blas")
+
+
 def check_sweep(specs: Sequence[RunSpec], workers: int = 1) -> Task:
     """Check every spec of a sweep (``ValueError`` naming the problem); returns the shared task."""
     if not specs:
@@ -200,12 +208,13 @@ def run_sweep(
         store.write_csv(out / "results.csv", rows, columns(task))
 
     if workers == 1:
-        for spec in specs:
-            result = run(spec, on_iteration=(lambda: progress(1)) if progress else None)
-            save_run(result, out)
-            record(result)
+        with threadpool_limits(limits=1, user_api="blas"):
+            for spec in specs:
+                result = run(spec, on_iteration=(lambda: progress(1)) if progress else None)
+                save_run(result, out)
+                record(result)
     else:
-        with ProcessPoolExecutor(max_workers=workers) as pool:
+        with ProcessPoolExecutor(max_workers=workers, initializer=_single_blas_thread) as pool:
             futures = {pool.submit(_run_and_save, spec, out): spec for spec in specs}
             for future in as_completed(futures):
                 result = future.result()
