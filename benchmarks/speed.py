@@ -29,6 +29,7 @@ import cma
 import numpy as np
 
 from groupps.algorithms import vb
+from groupps.experiments.backends import ProcessBackend
 from groupps.experiments.reproduce import reproduce
 from groupps.features import gaussian_time_features
 from groupps.grouping import Grouping
@@ -164,7 +165,7 @@ def main() -> None:
     if not args.skip_fig4:
         with tempfile.TemporaryDirectory() as out:
             start = time.perf_counter()
-            reproduce("fig4", Path(out), workers=2)
+            reproduce("fig4", Path(out), backend=ProcessBackend(2))
             results["fig4_wall_s"] = time.perf_counter() - start
         print(
             "c. groupps reproduce fig4 (7 methods x 10 seeds x 100 iterations, 2 workers): "

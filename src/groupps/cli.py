@@ -17,6 +17,7 @@ from rich.table import Table
 from groupps.algorithms import ALGORITHMS, uses_groups
 from groupps.experiments import store
 from groupps.experiments.animation import animate_run
+from groupps.experiments.backends import BACKENDS, Backend, make_backend
 from groupps.experiments.figures import save_figure
 from groupps.experiments.reproduce import EXPERIMENTS, experiment, reproduce, specs
 from groupps.experiments.runner import NO_GROUPING, RunSpec, check_sweep, load_run, run_sweep
@@ -36,7 +37,18 @@ def _add_common(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--iterations", type=int, default=100)
     parser.add_argument("--seeds", type=int, default=10, help="runs with seeds 0..N-1")
     parser.add_argument("--workers", type=int, default=min(2, os.cpu_count() or 1), help="processes")
-    parser.add_argument("--out", type=Path, required=True, help="output folder")
+    parser.add_argument(
+        "--backend",
+        choices=BACKENDS,
+        help="where runs execute (default: process with more than one worker, else serial)",
+    )
+    parser.add_argument("--address", help="the Ray cluster to join, for example auto (--backend ray)")
+    parser.add_argument(
+        "--checkpoint-every", type=int, default=10, help="save each run every N iterations (default 10)"
+    )
+    parser.add_argument(
+        "--out", type=Path, required=True, help="output folder; run again to resume an interrupted sweep"
+    )
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -97,6 +109,11 @@ def _print_summary(console: Console, summary: list[dict[str, Any]], metric: str)
     console.print(table)
 
 
+def _backend(args: argparse.Namespace) -> Backend:
+    name = args.backend or ("process" if args.workers > 1 else "serial")
+    return make_backend(name, workers=args.workers, address=args.address)
+
+
 def _run(args: argparse.Namespace, console: Console) -> None:
     if args.seeds < 1:
         raise ValueError(f"--seeds must be >= 1, got {args.seeds}")
@@ -115,9 +132,12 @@ def _run(args: argparse.Namespace, console: Console) -> None:
         for grouping in groupings
         for seed in range(args.seeds)
     ]
-    check_sweep(runs, args.workers)
+    check_sweep(runs)
+    backend = _backend(args)
     with _progress(console, f"{args.algorithm} on {args.task}", len(runs) * args.iterations) as advance:
-        rows = run_sweep(runs, args.out, workers=args.workers, progress=advance)
+        rows = run_sweep(
+            runs, args.out, backend=backend, checkpoint_every=args.checkpoint_every, progress=advance
+        )
     metric = make_task(args.task).metric
     _print_summary(console, summarise(rows, metric), metric)
     console.print(f"wrote {args.out / 'results.csv'} and {len(runs)} run folders in {args.out / 'runs'}")
@@ -126,6 +146,7 @@ def _run(args: argparse.Namespace, console: Console) -> None:
 def _reproduce(args: argparse.Namespace, console: Console) -> None:
     exp = experiment(args.name)
     runs = specs(args.name, seeds=args.seeds, iterations=args.iterations, profile=args.profile)
+    backend = _backend(args)
     with _progress(console, f"{args.name} ({args.profile})", len(runs) * args.iterations) as advance:
         summary = reproduce(
             args.name,
@@ -133,7 +154,8 @@ def _reproduce(args: argparse.Namespace, console: Console) -> None:
             seeds=args.seeds,
             iterations=args.iterations,
             profile=args.profile,
-            workers=args.workers,
+            backend=backend,
+            checkpoint_every=args.checkpoint_every,
             progress=advance,
         )
     _print_summary(console, summary, make_task(exp.task).metric)

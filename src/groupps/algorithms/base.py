@@ -12,11 +12,13 @@ from __future__ import annotations
 
 from abc import ABC, abstractmethod
 from collections.abc import Mapping
-from typing import Any
+from pathlib import Path
+from typing import Any, Self
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from groupps import checkpoint
 from groupps.weighting import check_returns
 
 Array = NDArray[np.float64]
@@ -52,6 +54,20 @@ class Optimizer(ABC):
         self.rng = np.random.default_rng(seed)
         self.iteration = 0
         """Number of completed :meth:`tell` calls."""
+
+    def save(self, path: str | Path) -> None:
+        """Save the optimiser, random generator state included, to ``path`` (see
+        :mod:`groupps.checkpoint`); :meth:`load` continues exactly where it stopped."""
+        checkpoint.save(self, Path(path), kind="optimizer")
+
+    @classmethod
+    def load(cls, path: str | Path) -> Self:
+        """An optimiser saved by :meth:`save`; ``ValueError`` for a damaged file, an unknown
+        format version, or an optimiser of another class."""
+        opt = checkpoint.load(Path(path), kind="optimizer")
+        if not isinstance(opt, cls):
+            raise ValueError(f"{path} holds a {type(opt).__name__}, not a {cls.__name__}")
+        return opt
 
     @property
     def shape(self) -> tuple[int, int]:

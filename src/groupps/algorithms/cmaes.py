@@ -22,6 +22,17 @@ PROFILES: dict[str, dict[str, Any]] = {
 """Initial variance per controller entry (sigma0^2); pycma's own defaults for everything else."""
 
 
+class _GeneratorRandn:
+    """pycma's ``randn`` option drawing from a numpy Generator (a class, not a lambda, so that the
+    strategy can be pickled into a checkpoint together with the generator's state)."""
+
+    def __init__(self, rng: np.random.Generator) -> None:
+        self.rng = rng
+
+    def __call__(self, lam: int, n: int) -> Array:
+        return self.rng.standard_normal((lam, n))
+
+
 class CMAES(Optimizer):
     """CMA-ES over the flattened controller, starting at zero.
 
@@ -53,7 +64,7 @@ class CMAES(Optimizer):
             raise ValueError(f"initial_variance must be finite and > 0, got {initial_variance}")
         opts = {
             "popsize": self.population_size,
-            "randn": lambda lam, n: self.rng.standard_normal((lam, n)),
+            "randn": _GeneratorRandn(self.rng),
             "seed": np.nan,  # pycma: do not reseed numpy's global generator
             "verbose": -9,
             **(options or {}),

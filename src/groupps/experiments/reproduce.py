@@ -13,6 +13,7 @@ from pathlib import Path
 from typing import Any
 
 from groupps.experiments import store
+from groupps.experiments.backends import Backend
 from groupps.experiments.figures import learning_curves, save_figure
 from groupps.experiments.runner import NO_GROUPING, RunSpec, check_sweep, run_sweep
 from groupps.experiments.summary import MethodKey, summarise
@@ -107,17 +108,20 @@ def reproduce(
     seeds: int = 10,
     iterations: int = 100,
     profile: str = "default",
-    workers: int = 1,
+    backend: Backend | None = None,
+    checkpoint_every: int = 10,
     progress: Callable[[int], None] | None = None,
 ) -> list[dict[str, Any]]:
-    """Run the experiment ``name`` and write its results, summary and figure into ``out``.
+    """Run the experiment ``name`` and write its results, summary and figure into ``out``; started
+    again on the same folder, it skips finished runs and resumes the others (see
+    :func:`groupps.experiments.runner.run_sweep`).
 
     Returns the summary rows (see :func:`groupps.experiments.summary.summarise`).
     """
     exp = experiment(name)
     runs = specs(name, seeds=seeds, iterations=iterations, profile=profile)
     metric = runs[0].build()[0].metric
-    rows = run_sweep(runs, out, workers=workers, progress=progress)
+    rows = run_sweep(runs, out, backend=backend, checkpoint_every=checkpoint_every, progress=progress)
     summary = summarise(rows, metric, reference=exp.reference)
     labels = dict(exp.methods)
     for entry in summary:

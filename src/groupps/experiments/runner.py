@@ -2,28 +2,33 @@
 
 A sweep writes, under its output folder::
 
-    runs/<algorithm>-<grouping>-seed<seed>/config.json    the run's settings
-    runs/<algorithm>-<grouping>-seed<seed>/metrics.csv    one row per iteration
-    runs/<algorithm>-<grouping>-seed<seed>/policy.npz     the final policy (M, W, tau, alpha, ...)
-    results.csv                                           every finished run's rows
+    runs/<algorithm>-<grouping>-seed<seed>/config.json      the run's settings, written first
+    runs/<algorithm>-<grouping>-seed<seed>/checkpoint.ckpt  the run so far, every few iterations
+    runs/<algorithm>-<grouping>-seed<seed>/metrics.csv      one row per iteration, when finished
+    runs/<algorithm>-<grouping>-seed<seed>/policy.npz       the final policy (M, W, tau, alpha, ...)
+    results.csv                                             every finished run's rows
 
-Each file is written atomically as soon as its run finishes, so a crash loses no finished run.
+Every file is written atomically (a temporary file, then a rename). Started again with the same
+settings after a crash (Ctrl-C, ``kill -9``, a lost machine), a sweep skips the finished runs and
+continues the others from their last checkpoint, with exactly the numbers of an uninterrupted sweep:
+a checkpoint holds the optimiser with its random generator's state, the task and the rows so far.
 """
 
 from __future__ import annotations
 
 import json
 from collections.abc import Callable, Sequence
-from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import asdict, dataclass
+from functools import partial
 from pathlib import Path
 from typing import Any
 
 import numpy as np
-from threadpoolctl import threadpool_limits
 
+from groupps import checkpoint
 from groupps.algorithms import Optimizer, make_optimizer, uses_groups
 from groupps.experiments import store
+from groupps.experiments.backends import Backend, SerialBackend, one_blas_thread
 from groupps.grouping import Grouping
 from groupps.tasks import Task, grouping_of, make_task
 
@@ -101,13 +106,32 @@ class RunResult:
     policy: dict[str, np.ndarray]
 
 
-def run(spec: RunSpec, on_iteration: Callable[[], None] | None = None) -> RunResult:
+CHECKPOINT = "checkpoint.ckpt"
+
+
+def run(
+    spec: RunSpec,
+    on_iteration: Callable[[], None] | None = None,
+    checkpoint_path: Path | None = None,
+    checkpoint_every: int = 10,
+) -> RunResult:
     """Run one spec: ``iterations`` rounds of ask, rollout, tell.
 
     Row i describes the policy after i updates: its noise-free metric and return, the rollouts used
     so far, and ``mean_return``, the mean return of the batch that produced update i (empty at 0).
+    With ``checkpoint_path``, the run is saved there every ``checkpoint_every`` iterations, and a
+    checkpoint already there (of the same spec) is continued instead of starting again.
     """
-    task, optimizer = spec.build()
+    if int(checkpoint_every) != checkpoint_every or checkpoint_every < 1:
+        raise ValueError(f"checkpoint_every must be an integer >= 1, got {checkpoint_every}")
+    if checkpoint_path is not None and Path(checkpoint_path).exists():
+        state = checkpoint.load(checkpoint_path, kind="run")
+        if state["spec"] != spec:
+            raise ValueError(f"{checkpoint_path} is a checkpoint of another run: {state['spec']}")
+        task, optimizer, rows = state["task"], state["optimizer"], state["rows"]
+    else:
+        task, optimizer = spec.build()
+        rows = []
 
     def row(iteration: int, mean_return: float | str) -> dict[str, Any]:
         metrics = task.evaluate(optimizer.mean)
@@ -120,61 +144,78 @@ def run(spec: RunSpec, on_iteration: Callable[[], None] | None = None) -> RunRes
             "mean_return": mean_return,
         }
 
-    rows = [row(0, "")]
-    for iteration in range(1, spec.iterations + 1):
+    if not rows:
+        rows.append(row(0, ""))
+    for iteration in range(len(rows), spec.iterations + 1):
         controllers = optimizer.ask()
         returns = task.rollout(controllers)
         optimizer.tell(controllers, returns)
         rows.append(row(iteration, float(returns.mean())))
+        if checkpoint_path is not None and iteration % checkpoint_every == 0 and iteration < spec.iterations:
+            state = {"spec": spec, "task": task, "optimizer": optimizer, "rows": rows}
+            checkpoint.save(state, checkpoint_path, kind="run")
         if on_iteration is not None:
             on_iteration()
     policy = {**optimizer.policy(), "joint_names": np.array(task.joint_names)}
     return RunResult(spec, rows, policy)
 
 
+def run_folder(out: Path, spec: RunSpec) -> Path:
+    """The folder of ``spec``'s run in the sweep folder ``out``."""
+    return Path(out) / "runs" / spec.name
+
+
 def save_run(result: RunResult, out: Path) -> None:
-    """Write a run's folder: config.json, metrics.csv, policy.npz."""
-    folder = Path(out) / "runs" / result.spec.name
+    """Write a finished run's metrics.csv and policy.npz (last: its presence marks the run finished),
+    then remove its checkpoint."""
+    folder = run_folder(out, result.spec)
     task = make_task(result.spec.task)
     store.write_json(folder / "config.json", asdict(result.spec))
     store.write_csv(folder / "metrics.csv", result.rows, columns(task))
     store.write_npz(folder / "policy.npz", result.policy)
+    (folder / CHECKPOINT).unlink(missing_ok=True)
 
 
 def load_run(folder: Path) -> tuple[RunSpec, dict[str, np.ndarray]]:
     """The spec and final policy of a finished run folder; ``ValueError`` naming what is missing."""
     folder = Path(folder)
-    config, policy = folder / "config.json", folder / "policy.npz"
-    for path in (config, policy):
-        if not path.is_file():
-            raise ValueError(f"{folder} is not a finished run folder: {path.name} is missing")
-    try:
-        spec = RunSpec(**json.loads(config.read_text()))
-    except (json.JSONDecodeError, TypeError) as error:
-        raise ValueError(f"{config} is not a run config: {error}") from None
-    with np.load(policy) as arrays:
+    spec = _stored_spec(folder)
+    if spec is None or not (folder / "policy.npz").is_file():
+        missing = "config.json" if spec is None else "policy.npz"
+        raise ValueError(f"{folder} is not a finished run folder: {missing} is missing")
+    with np.load(folder / "policy.npz") as arrays:
         return spec, {name: arrays[name] for name in arrays.files}
 
 
-def _run_and_save(spec: RunSpec, out: Path) -> RunResult:
-    result = run(spec)
-    save_run(result, out)
-    return result
+def _stored_spec(folder: Path) -> RunSpec | None:
+    config = folder / "config.json"
+    if not config.is_file():
+        return None
+    try:
+        return RunSpec(**json.loads(config.read_text()))
+    except (json.JSONDecodeError, TypeError) as error:
+        raise ValueError(f"{config} is not a run config: {error}") from None
 
 
-def _single_blas_thread() -> None:
-    """Worker initialiser. The updates multiply small matrices, where BLAS threads only compete:
-    two workers with two BLAS threads each on two cores took 65 s for fig4, one thread each 24 s.
-    Runs of a sweep always use one thread, so their numbers do not depend on the worker count."""
-    threadpool_limits(limits=1, user_api="blas")
+def _finished_rows(folder: Path) -> list[dict[str, Any]] | None:
+    """The rows of a finished run folder, or None when the run has not finished."""
+    if (folder / "policy.npz").is_file() and (folder / "metrics.csv").is_file():
+        return store.read_csv(folder / "metrics.csv")
+    return None
 
 
-def check_sweep(specs: Sequence[RunSpec], workers: int = 1) -> Task:
+def _execute(
+    spec: RunSpec, out: Path, checkpoint_every: int, on_iteration: Callable[[], None] | None = None
+) -> RunResult:
+    """One run of a sweep, checkpointed in its folder; the driver writes its final files."""
+    with one_blas_thread():
+        return run(spec, on_iteration, run_folder(out, spec) / CHECKPOINT, checkpoint_every)
+
+
+def check_sweep(specs: Sequence[RunSpec]) -> Task:
     """Check every spec of a sweep (``ValueError`` naming the problem); returns the shared task."""
     if not specs:
         raise ValueError("a sweep needs at least one run")
-    if int(workers) != workers or workers < 1:
-        raise ValueError(f"workers must be an integer >= 1, got {workers}")
     names = [spec.name for spec in specs]
     if len(set(names)) != len(names):
         raise ValueError("a sweep must not contain the same run twice")
@@ -190,35 +231,54 @@ def run_sweep(
     specs: Sequence[RunSpec],
     out: Path,
     *,
-    workers: int = 1,
+    backend: Backend | None = None,
+    checkpoint_every: int = 10,
     progress: Callable[[int], None] | None = None,
 ) -> list[dict[str, Any]]:
-    """Run every spec, saving each run as it finishes and ``out/results.csv`` after each.
+    """Run every spec not yet finished in ``out``, resuming from checkpoints; write each run's folder
+    as it finishes and ``out/results.csv`` (assembled from the run folders) after each.
 
-    All specs are checked before anything is written. ``progress(n)`` is called with the number of
-    iterations completed since its last call. Returns all rows, in the order of ``specs``.
+    All specs, and any run folders already in ``out``, are checked before anything is written: a
+    folder holding another run's config is an error. ``progress(n)`` is called with the number of
+    iterations completed since its last call (per iteration on the serial backend, per run
+    otherwise). Returns all rows, in the order of ``specs``.
     """
-    task = check_sweep(specs, workers)
+    task = check_sweep(specs)
+    backend = backend or SerialBackend()
     out = Path(out)
-    finished: dict[str, RunResult] = {}
+    for spec in specs:
+        stored = _stored_spec(run_folder(out, spec))
+        if stored is not None and stored != spec:
+            raise ValueError(
+                f"{run_folder(out, spec)} holds a run with other settings ({stored}); "
+                "use another output folder"
+            )
+    rows_of: dict[str, list[dict[str, Any]]] = {}
 
-    def record(result: RunResult) -> None:
-        finished[result.spec.name] = result
-        rows = [row for spec in specs if spec.name in finished for row in finished[spec.name].rows]
-        store.write_csv(out / "results.csv", rows, columns(task))
+    def record(name: str, rows: list[dict[str, Any]]) -> None:
+        rows_of[name] = rows
+        done = [row for spec in specs if spec.name in rows_of for row in rows_of[spec.name]]
+        store.write_csv(out / "results.csv", done, columns(task))
 
-    if workers == 1:
-        with threadpool_limits(limits=1, user_api="blas"):
-            for spec in specs:
-                result = run(spec, on_iteration=(lambda: progress(1)) if progress else None)
-                save_run(result, out)
-                record(result)
+    todo = []
+    for spec in specs:
+        finished = _finished_rows(run_folder(out, spec))
+        if finished is None:
+            store.write_json(run_folder(out, spec) / "config.json", asdict(spec))
+            todo.append(spec)
+        else:
+            record(spec.name, finished)
+            if progress:
+                progress(spec.iterations)
+    if isinstance(backend, SerialBackend) and progress:
+        execute = partial(
+            _execute, out=out, checkpoint_every=checkpoint_every, on_iteration=lambda: progress(1)
+        )
     else:
-        with ProcessPoolExecutor(max_workers=workers, initializer=_single_blas_thread) as pool:
-            futures = {pool.submit(_run_and_save, spec, out): spec for spec in specs}
-            for future in as_completed(futures):
-                result = future.result()
-                record(result)
-                if progress:
-                    progress(result.spec.iterations)
-    return [row for spec in specs for row in finished[spec.name].rows]
+        execute = partial(_execute, out=out, checkpoint_every=checkpoint_every)
+    for result in backend.map_unordered(execute, todo):
+        save_run(result, out)
+        record(result.spec.name, result.rows)
+        if progress and not isinstance(backend, SerialBackend):
+            progress(result.spec.iterations)
+    return [row for spec in specs for row in rows_of[spec.name]]

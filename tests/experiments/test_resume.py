@@ -1,0 +1,64 @@
+"""Interrupted sweeps resume to exactly the results of uninterrupted ones."""
+
+import os
+import signal
+import subprocess
+import sys
+import time
+
+from groupps.cli import main
+
+ARGS = ["--iterations", "60", "--rollouts", "10", "--keep", "5", "--seeds", "3", "--checkpoint-every", "5"]
+
+
+def command(out):
+    return ["run", *ARGS, "--workers", "1", "--out", str(out)]
+
+
+def test_a_sweep_killed_midway_resumes_to_the_uninterrupted_results(tmp_path):
+    reference, killed = tmp_path / "reference", tmp_path / "killed"
+    assert main(command(reference)) == 0
+    process = subprocess.Popen(
+        [sys.executable, "-m", "groupps.cli", *command(killed)],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+    )
+    second = killed / "runs" / "groups-four-seed1"
+    deadline = time.monotonic() + 120
+    while not (second / "checkpoint.ckpt").exists():
+        assert process.poll() is None, "the sweep ended before it could be interrupted"
+        assert time.monotonic() < deadline
+        time.sleep(0.002)
+    os.kill(process.pid, signal.SIGKILL)
+    process.wait()
+    first = killed / "runs" / "groups-four-seed0"
+    assert (first / "policy.npz").exists()
+    assert not (second / "policy.npz").exists()
+    finished_at = (first / "policy.npz").stat().st_mtime_ns
+    assert main(command(killed)) == 0
+    assert (killed / "results.csv").read_text() == (reference / "results.csv").read_text()
+    assert (first / "policy.npz").stat().st_mtime_ns == finished_at  # skipped, not run again
+    assert not (second / "checkpoint.ckpt").exists()
+    for seed in range(3):
+        name = f"runs/groups-four-seed{seed}/metrics.csv"
+        assert (killed / name).read_text() == (reference / name).read_text()
+
+
+def test_a_damaged_checkpoint_is_an_error_not_a_fresh_start(tmp_path, capsys):
+    out = tmp_path / "out"
+    folder = out / "runs" / "groups-four-seed0"
+    folder.mkdir(parents=True)
+    (folder / "checkpoint.ckpt").write_bytes(b"PK\x03\x04 truncated")
+    assert main(command(out)) == 2
+    assert "checkpoint.ckpt is damaged" in " ".join(capsys.readouterr().err.split())
+    assert not (folder / "policy.npz").exists()
+
+
+def test_an_output_folder_of_other_settings_is_refused(tmp_path, capsys):
+    out = tmp_path / "out"
+    tiny = ["run", "--iterations", "2", "--rollouts", "10", "--keep", "5", "--seeds", "1", "--workers", "1"]
+    assert main([*tiny, "--out", str(out)]) == 0
+    before = (out / "results.csv").read_text()
+    assert main([*tiny, "--profile", "paper", "--out", str(out)]) == 2
+    assert "holds a run with other settings" in " ".join(capsys.readouterr().err.split())
+    assert (out / "results.csv").read_text() == before
