@@ -21,6 +21,7 @@ from groupps.experiments.backends import BACKENDS, Backend, make_backend
 from groupps.experiments.figures import save_figure
 from groupps.experiments.reproduce import EXPERIMENTS, experiment, reproduce, specs
 from groupps.experiments.runner import NO_GROUPING, RunSpec, check_sweep, load_run, run_sweep
+from groupps.experiments.scaling import FAMILIES, all_specs, scaling
 from groupps.experiments.summary import summarise
 from groupps.experiments.synergies import (
     DEFAULT_THRESHOLD,
@@ -67,7 +68,7 @@ def _parser() -> argparse.ArgumentParser:
     run.add_argument("--keep", type=int, default=15, help="best rollouts used for each update")
     _add_common(run)
     rep = commands.add_parser("reproduce", help="reproduce one of the paper's experiments")
-    rep.add_argument("name", help=f"one of: {', '.join(EXPERIMENTS)}")
+    rep.add_argument("name", help=f"one of: {', '.join(EXPERIMENTS)}, scaling")
     _add_common(rep)
     inspect = commands.add_parser("inspect", help="the synergies of a finished GrouPS run")
     inspect.add_argument("run", type=Path, help="a run folder, for example OUT/runs/groups-four-seed0")
@@ -143,9 +144,43 @@ def _run(args: argparse.Namespace, console: Console) -> None:
     console.print(f"wrote {args.out / 'results.csv'} and {len(runs)} run folders in {args.out / 'runs'}")
 
 
+def _scaling(args: argparse.Namespace, console: Console) -> None:
+    runs = all_specs(args.seeds, args.iterations, args.profile, tuple(FAMILIES))
+    backend = _backend(args)
+    with _progress(console, f"scaling ({args.profile})", len(runs) * args.iterations) as advance:
+        rows = scaling(
+            args.out,
+            seeds=args.seeds,
+            iterations=args.iterations,
+            profile=args.profile,
+            backend=backend,
+            checkpoint_every=args.checkpoint_every,
+            progress=advance,
+        )
+    table = Table(title=f"final metric at iteration {args.iterations} (mean ± std over seeds)")
+    for name in ("task", "D", "method", "final", "p vs matching", "angle to W* (deg)", "activity = truth"):
+        table.add_column(name)
+    for r in rows:
+        p, angle, match = r["welch_p_vs_matching"], r["angle_deg"], r["activity_match"]
+        table.add_row(
+            r["task"],
+            str(r["action_dim"]),
+            r["method"],
+            f"{r['mean']:.3g} ± {r['std']:.2g}",
+            "" if p == "" else f"{p:.3g}",
+            "" if angle == "" else f"{angle:.0f}",
+            "" if match == "" else f"{match:.0%}",
+        )
+    console.print(table)
+    console.print(f"wrote summary.csv, scaling.png and scaling.pdf, and one folder per task, in {args.out}")
+
+
 def _reproduce(args: argparse.Namespace, console: Console) -> None:
+    if args.name == "scaling":
+        _scaling(args, console)
+        return
     exp = experiment(args.name)
-    runs = specs(args.name, seeds=args.seeds, iterations=args.iterations, profile=args.profile)
+    runs = specs(exp, seeds=args.seeds, iterations=args.iterations, profile=args.profile)
     backend = _backend(args)
     with _progress(console, f"{args.name} ({args.profile})", len(runs) * args.iterations) as advance:
         summary = reproduce(

@@ -107,3 +107,17 @@ def test_grouping_experiments_compare_against_the_original_partition(tmp_path, n
     assert [s["grouping"] for s in summary] == groupings
     assert all(s["reference"] == "groups-four" for s in summary)
     assert (out / f"{name}.png").exists() and (out / f"{name}.pdf").exists()
+
+
+def test_scaling_at_a_tiny_size_writes_every_file(tmp_path):
+    from groupps.experiments.scaling import scaling
+
+    rows = scaling(tmp_path, seeds=2, iterations=1, families=("synergy",))
+    assert [r["task"] for r in rows][::5] == ["synergy", "synergy-30", "synergy-60", "synergy-120"]
+    summary = read_csv(tmp_path / "summary.csv")
+    assert list(summary[0])[:4] == ["family", "task", "action_dim", "method"]
+    matching = [s for s in summary if s["grouping"] == "true"]
+    assert all(0 <= float(s["angle_deg"]) <= 90 and s["activity_match"] in ("0.0", "1.0") for s in matching)
+    assert all(s["angle_deg"] == "" for s in summary if s["algorithm"] in ("power", "cmaes"))
+    for name in ("scaling.png", "scaling.pdf", "synergy-60/results.csv", "synergy-60/synergy-60.png"):
+        assert (tmp_path / name).stat().st_size > 0

@@ -75,14 +75,13 @@ def experiment(name: str) -> Experiment:
     try:
         return EXPERIMENTS[name]
     except KeyError:
-        raise ValueError(f"unknown experiment {name!r}; known: {', '.join(EXPERIMENTS)}") from None
+        raise ValueError(f"unknown experiment {name!r}; known: {', '.join(EXPERIMENTS)}, scaling") from None
 
 
-def specs(name: str, *, seeds: int, iterations: int, profile: str) -> list[RunSpec]:
+def specs(exp: Experiment, *, seeds: int, iterations: int, profile: str) -> list[RunSpec]:
     """The runs of an experiment, checked (``ValueError`` for a bad setting)."""
     if int(seeds) != seeds or seeds < 1:
         raise ValueError(f"seeds must be an integer >= 1, got {seeds}")
-    exp = experiment(name)
     runs = [
         RunSpec(
             task=exp.task,
@@ -101,9 +100,10 @@ def specs(name: str, *, seeds: int, iterations: int, profile: str) -> list[RunSp
     return runs
 
 
-def reproduce(
-    name: str,
+def run_experiment(
+    exp: Experiment,
     out: Path,
+    stem: str,
     *,
     seeds: int = 10,
     iterations: int = 100,
@@ -112,14 +112,14 @@ def reproduce(
     checkpoint_every: int = 10,
     progress: Callable[[int], None] | None = None,
 ) -> list[dict[str, Any]]:
-    """Run the experiment ``name`` and write its results, summary and figure into ``out``; started
-    again on the same folder, it skips finished runs and resumes the others (see
+    """Run ``exp`` and write ``results.csv``, ``summary.csv`` and ``<stem>.png`` / ``.pdf`` into
+    ``out``; started again on the same folder, it skips finished runs and resumes the others (see
     :func:`groupps.experiments.runner.run_sweep`).
 
-    Returns the summary rows (see :func:`groupps.experiments.summary.summarise`).
+    Returns the summary rows (see :func:`groupps.experiments.summary.summarise`) with the method's
+    label and the profile.
     """
-    exp = experiment(name)
-    runs = specs(name, seeds=seeds, iterations=iterations, profile=profile)
+    runs = specs(exp, seeds=seeds, iterations=iterations, profile=profile)
     metric = runs[0].build()[0].metric
     rows = run_sweep(runs, out, backend=backend, checkpoint_every=checkpoint_every, progress=progress)
     summary = summarise(rows, metric, reference=exp.reference)
@@ -137,5 +137,11 @@ def reproduce(
         ylabel=f"{metric.replace('_', ' ')} of the mean policy",
         rollouts_per_iteration=exp.rollouts,
     )
-    save_figure(fig, Path(out) / name)
+    save_figure(fig, Path(out) / stem)
     return summary
+
+
+def reproduce(name: str, out: Path, **kwargs: Any) -> list[dict[str, Any]]:
+    """Run the named experiment (``fig4``, ``fig5``, ``fig6``) into ``out``; keyword arguments as
+    for :func:`run_experiment`."""
+    return run_experiment(experiment(name), out, name, **kwargs)

@@ -67,6 +67,8 @@ class RunSpec:
         if self.keep > self.rollouts:
             raise ValueError(f"keep ({self.keep}) must not exceed rollouts ({self.rollouts})")
         task = make_task(self.task)
+        if hasattr(task, "rng"):  # the task's own randomness: a stream apart from the optimiser's
+            task.rng = np.random.default_rng(np.random.SeedSequence([self.seed, 1]))
         if uses_groups(self.algorithm):
             if self.grouping == NO_GROUPING:
                 raise ValueError(

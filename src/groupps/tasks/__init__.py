@@ -1,17 +1,35 @@
 """Tasks and their registry."""
 
+import re
+from collections.abc import Callable
+from functools import partial
+
 from groupps.tasks.base import Task, grouping_of
 from groupps.tasks.bimanual import BimanualReaching
+from groupps.tasks.synergy import SynergyTask
 
-TASKS = {"bimanual": BimanualReaching}
+TASKS: dict[str, Callable[[], Task]] = {
+    "bimanual": BimanualReaching,
+    **{f"bimanual-{n}": partial(BimanualReaching, n) for n in (12, 25, 50)},
+    "synergy": SynergyTask,
+    **{
+        f"synergy-{5 * size}": partial(SynergyTask, group_size=size, n_idle=size, name=f"synergy-{5 * size}")
+        for size in (6, 12, 24)
+    },
+}
+"""Registry names -> task factories; ``bimanual-<n>`` for any n >= 2 is accepted too. ``synergy``
+has 4 groups of 3 relevant dimensions and 4 idle ones (D = 16); ``synergy-<D>`` has 4 groups of D/5
+and D/5 idle ones."""
 
 
 def make_task(name: str) -> Task:
     """A new task by registry name; ``ValueError`` listing the known names otherwise."""
-    try:
+    if name in TASKS:
         return TASKS[name]()
-    except KeyError:
-        raise ValueError(f"unknown task {name!r}; known: {', '.join(TASKS)}") from None
+    match = re.fullmatch(r"bimanual-(\d+)", name)
+    if match:
+        return BimanualReaching(int(match.group(1)))
+    raise ValueError(f"unknown task {name!r}; known: {', '.join(TASKS)}")
 
 
-__all__ = ["TASKS", "BimanualReaching", "Task", "grouping_of", "make_task"]
+__all__ = ["TASKS", "BimanualReaching", "SynergyTask", "Task", "grouping_of", "make_task"]

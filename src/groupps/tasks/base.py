@@ -21,6 +21,9 @@ class Task(Protocol):
     joint_names : D labels of the action dimensions
     groupings : named partitions of the action dimensions
     metric : the name of the headline metric reported by :meth:`evaluate` (lower is better)
+
+    A task whose returns are random draws them from its attribute ``rng`` (a numpy Generator),
+    which a run reseeds from its own seed.
     """
 
     name: str

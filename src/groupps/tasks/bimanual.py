@@ -1,6 +1,8 @@
-"""The planar bimanual reaching task of the paper's Fig. 3, vectorised over rollouts.
+"""The planar bimanual reaching task of the paper's Fig. 3, vectorised over rollouts, and its
+family with n links per arm.
 
-Two planar arms of six unit links share the base (0, 0). The action is the 12 joint angles
+Two planar arms of six unit links share the base (0, 0) (with n links, each of length 6 / n, so
+the reach, the goals and the reward stay the same). The action is the 12 joint angles
 [1l..6l, 1r..6r], each relative to the previous link; the left arm's first link points along -x at
 zero angle, the right arm's along +x. Over T = 25 steps both tips follow goals on the circle of
 radius 4, from (-4, 0) and (4, 0) to (0, 4). Return (paper Eq. 28):
@@ -19,7 +21,9 @@ from groupps.grouping import Grouping
 Array = NDArray[np.float64]
 
 N_LINKS = 6
+"""Links per arm in the paper's task."""
 N_STEPS = 25
+REACH = 6.0
 GOAL_RADIUS = 4.0
 
 
@@ -28,35 +32,52 @@ def _named(groups: list[list[str]], joints: list[str], name: str) -> Grouping:
     return Grouping.from_lists([[index[j] for j in g] for g in groups], name)
 
 
-def _bimanual_groupings(joints: list[str]) -> dict[str, Grouping]:
-    left = [f"{i}l" for i in range(1, 7)]
-    right = [f"{i}r" for i in range(1, 7)]
+def _bimanual_groupings(n_links: int) -> dict[str, Grouping]:
+    """one, arms and four (per arm a proximal segment of round(2n/3) joints and a distal one: the
+    paper's 1-4 and 5-6 for n = 6), and for n = 6 the paper's Swap1 to Swap5."""
+    left = [f"{i}l" for i in range(1, n_links + 1)]
+    right = [f"{i}r" for i in range(1, n_links + 1)]
+    split = round(2 * n_links / 3)
     spec = {
         "one": [left + right],
         "arms": [left, right],
-        "four": [left[:4], left[4:], right[:4], right[4:]],
-        "swap1": [left[:2], left[2:], right[:2], right[2:]],
-        "swap2": [left[0:2], left[2:4], left[4:6], right[0:2], right[2:4], right[4:6]],
-        "swap3": [left[:3], left[3:], right[:3], right[3:]],
-        "swap4": [["1l", "2l", "2r", "4l"], ["5l", "5r"], ["1r", "3l", "3r", "4r"], ["6l", "6r"]],
-        "swap5": [["1l", "6r", "2r", "4l"], ["3r", "6l"], ["1r", "3l", "5l", "4r"], ["5r", "2l"]],
+        "four": [left[:split], left[split:], right[:split], right[split:]],
     }
-    return {name: _named(groups, joints, name) for name, groups in spec.items()}
+    if n_links == N_LINKS:
+        spec |= {
+            "swap1": [left[:2], left[2:], right[:2], right[2:]],
+            "swap2": [left[0:2], left[2:4], left[4:6], right[0:2], right[2:4], right[4:6]],
+            "swap3": [left[:3], left[3:], right[:3], right[3:]],
+            "swap4": [["1l", "2l", "2r", "4l"], ["5l", "5r"], ["1r", "3l", "3r", "4r"], ["6l", "6r"]],
+            "swap5": [["1l", "6r", "2r", "4l"], ["3r", "6l"], ["1r", "3l", "5l", "4r"], ["5r", "2l"]],
+        }
+    return {name: _named(groups, left + right, name) for name, groups in spec.items()}
 
 
 class BimanualReaching:
-    """The bimanual reaching task: 12 joints, 11 normalised Gaussian time features, T = 25."""
+    """The bimanual reaching task: 2 n joints (the paper: n = 6), 11 normalised Gaussian time
+    features, T = 25.
 
-    name = "bimanual"
+    Parameters
+    ----------
+    n_links : links per arm, each of length 6 / n_links; the task's registry name is ``bimanual``
+        for 6 and ``bimanual-<n>`` otherwise
+    """
+
     metric = "summed_distance"
 
-    def __init__(self) -> None:
+    def __init__(self, n_links: int = N_LINKS) -> None:
+        if int(n_links) != n_links or n_links < 2:
+            raise ValueError(f"n_links must be an integer >= 2, got {n_links}")
+        self.n_links = int(n_links)
+        self.name = "bimanual" if self.n_links == N_LINKS else f"bimanual-{self.n_links}"
+        self.link_length = REACH / self.n_links
         self.joint_names: tuple[str, ...] = tuple(
-            [f"{i}l" for i in range(1, 7)] + [f"{i}r" for i in range(1, 7)]
+            [f"{i}l" for i in range(1, self.n_links + 1)] + [f"{i}r" for i in range(1, self.n_links + 1)]
         )
         self.action_dim = len(self.joint_names)
         self.features: Array = gaussian_time_features(N_STEPS, np.arange(-3.0, 28.0, 3.0), 3.0)
-        self.groupings = _bimanual_groupings(list(self.joint_names))
+        self.groupings = _bimanual_groupings(self.n_links)
         progress = np.arange(N_STEPS) / (N_STEPS - 1) * (np.pi / 2)
         left = np.pi - progress
         right = progress
@@ -71,23 +92,23 @@ class BimanualReaching:
 
         Parameters
         ----------
-        actions : (..., 12) joint angles
+        actions : (..., 2 n) joint angles
 
         Returns
         -------
-        ndarray, shape (..., 2 arms, 7 points, 2 coordinates): base first, tip last; left arm first
+        ndarray, shape (..., 2 arms, n + 1 points, 2 coordinates): base first, tip last; left arm first
         """
         q = np.asarray(actions, dtype=np.float64)
         if q.shape[-1] != self.action_dim:
             raise ValueError(f"actions must have {self.action_dim} entries, got shape {q.shape}")
-        arms = q.reshape(*q.shape[:-1], 2, N_LINKS)
+        arms = q.reshape(*q.shape[:-1], 2, self.n_links)
         absolute = np.cumsum(arms, axis=-1) + np.array([np.pi, 0.0])[:, None]
-        links = np.stack([np.cos(absolute), np.sin(absolute)], axis=-1)  # (..., 2, 6, 2), unit length
+        links = self.link_length * np.stack([np.cos(absolute), np.sin(absolute)], axis=-1)  # (..., 2, n, 2)
         base = np.zeros((*links.shape[:-2], 1, 2))
         return np.concatenate([base, np.cumsum(links, axis=-2)], axis=-2)
 
     def end_effectors(self, actions: Array) -> Array:
-        """Tip positions of both arms, shape (..., 2 arms, 2 coordinates), from actions (..., 12)."""
+        """Tip positions of both arms, shape (..., 2 arms, 2 coordinates), from actions (..., 2 n)."""
         return self.joint_positions(actions)[..., -1, :]
 
     def actions(self, controllers: Array) -> Array:

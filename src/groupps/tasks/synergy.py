@@ -1,0 +1,152 @@
+"""A controlled synergy task: the optimum is known and lies in a known group-structured subspace.
+
+The action dimensions form ``n_groups`` groups of ``group_size`` *relevant* dimensions plus one
+group of ``n_idle`` *idle* dimensions that the reward ignores (the irrelevant directions). The
+optimal controller is ``K* = W* C*`` (relevant rows; the idle rows are free): ``W*`` has one column
+per factor, and factor k is non-zero exactly in the groups of ``patterns[k]`` (by default factor k
+is active in groups k and k + 1, modulo the number of groups, so every factor is shared by two groups
+and neighbouring factors overlap). The entries of ``W*`` and ``C*`` are drawn once from
+``structure_seed``; columns of ``W*`` have unit norm and the rows of ``K*`` are scaled so that
+``K* phi_t`` has a root-mean-square of one.
+
+Return, with the relevant rows' squared error relative to that of the zero controller::
+
+    E(K) = sum_t |(K - K*)_rel phi_t|^2 / sum_t |K*_rel phi_t|^2,    R(K) = exp(-sharpness E(K))
+
+so R(K*) = 1 is the maximum, R(0) = exp(-sharpness); with ``noise`` > 0 every rollout's return is
+multiplied by exp(noise eps - noise^2 / 2), eps ~ N(0, 1), a mean-preserving log-normal factor. The
+metric is the noise-free ``relative_error`` E(K) of the mean policy (0 at the optimum, 1 at the
+start).
+
+Difficulty knobs: the dimension (``n_groups``, ``group_size``, ``n_idle``), the number of factors
+(``patterns``), the ``noise`` and the ``sharpness``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+from numpy.typing import NDArray
+
+from groupps.features import gaussian_time_features
+from groupps.grouping import Grouping
+
+Array = NDArray[np.float64]
+
+
+def default_patterns(n_groups: int, n_factors: int) -> tuple[tuple[int, ...], ...]:
+    """Factor k active in groups k and k + 1 (modulo ``n_groups``)."""
+    return tuple(tuple(sorted({k % n_groups, (k + 1) % n_groups})) for k in range(n_factors))
+
+
+class SynergyTask:
+    """The controlled synergy task (see the module's documentation).
+
+    Parameters
+    ----------
+    n_groups, group_size : the relevant action dimensions, ``n_groups * group_size`` of them
+    n_idle : action dimensions the reward ignores (their own group, ``idle``)
+    patterns : the groups each factor is active in; default :func:`default_patterns` with 2 factors
+    sharpness : R(0) = exp(-sharpness)
+    noise : standard deviation of the log-normal return noise
+    structure_seed : seeds W* and C*
+    seed : seeds the return noise
+    name : registry name
+    """
+
+    metric = "relative_error"
+
+    def __init__(
+        self,
+        n_groups: int = 4,
+        group_size: int = 3,
+        n_idle: int = 4,
+        patterns: Sequence[Sequence[int]] | None = None,
+        *,
+        sharpness: float = 3.0,
+        noise: float = 0.0,
+        structure_seed: int = 20160212,
+        seed: int | np.random.SeedSequence | None = None,
+        name: str = "synergy",
+    ) -> None:
+        for label, value, low in (
+            ("n_groups", n_groups, 1),
+            ("group_size", group_size, 1),
+            ("n_idle", n_idle, 0),
+        ):
+            if int(value) != value or value < low:
+                raise ValueError(f"{label} must be an integer >= {low}, got {value}")
+        if not (np.isfinite(sharpness) and sharpness > 0):
+            raise ValueError(f"sharpness must be finite and > 0, got {sharpness}")
+        if not (np.isfinite(noise) and noise >= 0):
+            raise ValueError(f"noise must be finite and >= 0, got {noise}")
+        self.patterns = tuple(
+            tuple(int(m) for m in p)
+            for p in (patterns if patterns is not None else default_patterns(n_groups, 2))
+        )
+        if not self.patterns or any(not p or min(p) < 0 or max(p) >= n_groups for p in self.patterns):
+            raise ValueError(f"patterns must be non-empty lists of group indices in 0..{n_groups - 1}")
+        self.name = name
+        self.n_groups, self.group_size, self.n_idle = int(n_groups), int(group_size), int(n_idle)
+        self.sharpness, self.noise = float(sharpness), float(noise)
+        relevant = self.n_groups * self.group_size
+        self.action_dim = relevant + self.n_idle
+        self.joint_names = tuple(
+            [f"g{m + 1}.{i + 1}" for m in range(self.n_groups) for i in range(self.group_size)]
+            + [f"idle.{i + 1}" for i in range(self.n_idle)]
+        )
+        self.features: Array = gaussian_time_features(25, np.arange(-3.0, 28.0, 3.0), 3.0)
+        groups = [list(range(m * self.group_size, (m + 1) * self.group_size)) for m in range(self.n_groups)]
+        idle = [list(range(relevant, self.action_dim))] if self.n_idle else []
+        self.groupings = {
+            "true": Grouping.from_lists(groups + idle, "true"),
+            "one": Grouping.from_lists([list(range(self.action_dim))], "one"),
+        }
+        structure = np.random.default_rng(structure_seed)
+        w = np.zeros((relevant, len(self.patterns)))
+        for k, pattern in enumerate(self.patterns):
+            for m in pattern:
+                w[groups[m], k] = structure.standard_normal(self.group_size)
+        self.synergies: Array = w / np.linalg.norm(w, axis=0)
+        """W*, shape (relevant dimensions, factors): unit-norm columns."""
+        optimum = self.synergies @ structure.standard_normal((len(self.patterns), self.features.shape[1]))
+        scale = np.sqrt(np.mean((self.features @ optimum.T) ** 2))
+        self.optimum: Array = np.vstack([optimum / scale, np.zeros((self.n_idle, self.features.shape[1]))])
+        """K*, shape (D, p); its idle rows (zero here) do not matter."""
+        self._relevant = relevant
+        self._norm = float(np.sum((self.features @ self.optimum[:relevant].T) ** 2))
+        self.rng = np.random.default_rng(seed)
+
+    def relative_error(self, controllers: Array) -> Array:
+        """E(K) of controllers (H, D, p), shape (H,)."""
+        k = np.asarray(controllers, dtype=np.float64)
+        if k.ndim != 3 or k.shape[1:] != self.optimum.shape:
+            raise ValueError(
+                f"controllers must have shape (H, {self.action_dim}, {self.optimum.shape[1]}), got {k.shape}"
+            )
+        diff = (k - self.optimum)[:, : self._relevant]
+        return np.sum(np.einsum("hdp,tp->htd", diff, self.features) ** 2, axis=(1, 2)) / self._norm
+
+    def rollout(self, controllers: Array) -> Array:
+        """Returns exp(-sharpness E(K)), times the log-normal noise if any, shape (H,)."""
+        returns = np.exp(-self.sharpness * self.relative_error(controllers))
+        if self.noise > 0:
+            eps = self.rng.standard_normal(returns.shape)
+            returns = returns * np.exp(self.noise * eps - self.noise**2 / 2)
+        return returns
+
+    def evaluate(self, controller: Array) -> dict[str, float]:
+        """The noise-free relative error and return of one controller (D, p)."""
+        error = float(self.relative_error(np.asarray(controller, dtype=np.float64)[None])[0])
+        return {"relative_error": error, "return": float(np.exp(-self.sharpness * error))}
+
+
+def subspace_angles_deg(synergies: Array, w: Array) -> Array:
+    """Principal angles in degrees between span(W*) (r columns) and the dominant r-dimensional
+    subspace of a learned W (its top r left singular vectors), both over the relevant dimensions."""
+    from scipy.linalg import subspace_angles
+
+    r = synergies.shape[1]
+    u, _, _ = np.linalg.svd(np.asarray(w, dtype=np.float64)[: synergies.shape[0]], full_matrices=False)
+    return np.degrees(subspace_angles(synergies, u[:, :r]))

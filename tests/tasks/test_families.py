@@ -1,0 +1,87 @@
+"""The n-link bimanual family and the controlled synergy task."""
+
+import numpy as np
+import pytest
+
+from groupps.tasks import BimanualReaching, SynergyTask, make_task
+from groupps.tasks.synergy import default_patterns, subspace_angles_deg
+
+
+def test_n_link_family_at_six_links_is_the_papers_task():
+    family, paper = BimanualReaching(6), make_task("bimanual")
+    assert family.name == "bimanual" and family.link_length == 1.0
+    controllers = np.random.default_rng(0).standard_normal((7, 12, 11))
+    np.testing.assert_array_equal(family.rollout(controllers), paper.rollout(controllers))
+    np.testing.assert_array_equal(family.features, paper.features)
+    assert {k: v.groups for k, v in family.groupings.items()} == {
+        k: v.groups for k, v in paper.groupings.items()
+    }
+
+
+def test_twelve_links_with_every_other_joint_straight_equal_six_links():
+    six, twelve = BimanualReaching(6), make_task("bimanual-12")
+    q6 = np.random.default_rng(1).uniform(-1, 1, (5, 12))
+    q12 = np.zeros((5, 24))
+    q12[:, 0:12:2], q12[:, 12:24:2] = q6[:, :6], q6[:, 6:]  # link pairs of length 0.5 stay collinear
+    np.testing.assert_allclose(twelve.end_effectors(q12), six.end_effectors(q6), atol=1e-12)
+    assert twelve.evaluate(np.zeros((24, 11)))["summed_distance"] == pytest.approx(217.0, abs=0.01)
+
+
+def test_family_groupings_split_each_arm_into_proximal_and_distal():
+    task = make_task("bimanual-25")
+    sizes = [len(g) for g in task.groupings["four"].groups]
+    assert sizes == [17, 8, 17, 8] and task.action_dim == 50
+    assert "swap1" not in task.groupings
+    assert make_task("bimanual-9").action_dim == 18
+    with pytest.raises(ValueError, match="n_links must be an integer >= 2"):
+        BimanualReaching(1)
+
+
+def test_synergy_optimum_is_where_the_documentation_says():
+    task = SynergyTask()
+    assert task.action_dim == 16 and task.patterns == default_patterns(4, 2) == ((0, 1), (1, 2))
+    assert task.evaluate(task.optimum) == {"relative_error": 0.0, "return": 1.0}
+    assert task.evaluate(np.zeros_like(task.optimum))["return"] == pytest.approx(np.exp(-3.0))
+    # K* = W* C*: the relevant rows lie in span(W*), with W*'s columns non-zero only in their groups
+    relevant = task.optimum[:12]
+    residual = relevant - task.synergies @ np.linalg.lstsq(task.synergies, relevant, rcond=None)[0]
+    np.testing.assert_allclose(residual, 0, atol=1e-12)
+    for k, pattern in enumerate(task.patterns):
+        active = [m for m in range(4) if np.any(task.synergies[3 * m : 3 * m + 3, k] != 0)]
+        assert tuple(active) == pattern
+    np.testing.assert_allclose(np.sqrt(np.mean((task.features @ relevant.T) ** 2)), 1.0)
+
+
+def test_synergy_returns_are_positive_ignore_idle_dimensions_and_peak_at_the_optimum():
+    task = SynergyTask()
+    rng = np.random.default_rng(2)
+    k = task.optimum + rng.standard_normal((50, 16, 11))
+    returns = task.rollout(k)
+    assert np.all(returns > 0) and np.all(returns < 1)
+    moved = k.copy()
+    moved[:, 12:] += 5.0  # idle rows
+    np.testing.assert_array_equal(task.rollout(moved), returns)
+
+
+def test_synergy_noise_is_mean_preserving_and_seeded():
+    noisy = SynergyTask(noise=0.3, seed=5)
+    k = np.broadcast_to(noisy.optimum * 0.5, (20000, 16, 11))
+    clean = SynergyTask().rollout(k[:1])[0]
+    assert noisy.rollout(k).mean() == pytest.approx(clean, rel=0.01)
+    np.testing.assert_array_equal(
+        SynergyTask(noise=0.3, seed=5).rollout(k[:5]), SynergyTask(noise=0.3, seed=5).rollout(k[:5])
+    )
+    with pytest.raises(ValueError, match="noise must be finite and >= 0"):
+        SynergyTask(noise=-1)
+    with pytest.raises(ValueError, match="patterns must be non-empty"):
+        SynergyTask(patterns=[[0, 7]])
+
+
+def test_subspace_recovery_on_a_planted_case():
+    task = SynergyTask()
+    rng = np.random.default_rng(3)
+    rotation = np.linalg.qr(rng.standard_normal((2, 2)))[0]  # mixes the factors, keeps the span
+    planted = np.hstack([3 * task.synergies @ rotation, 0.01 * rng.standard_normal((12, 4))])
+    assert subspace_angles_deg(task.synergies, planted).max() < 1.0
+    orthogonal = np.linalg.qr(np.hstack([task.synergies, rng.standard_normal((12, 2))]))[0][:, 2:]
+    assert subspace_angles_deg(task.synergies, orthogonal).min() == pytest.approx(90.0)
