@@ -36,7 +36,9 @@ from groupps.tasks import TASKS, BimanualReaching, make_task
 def _add_common(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--profile", default="default", help="hyperparameter profile: default or paper")
     parser.add_argument("--iterations", type=int, default=100)
-    parser.add_argument("--seeds", type=int, default=10, help="runs with seeds 0..N-1")
+    parser.add_argument(
+        "--seeds", type=int, help="runs with seeds 0..N-1 (default 10; 3 for reproduce leglift)"
+    )
     parser.add_argument("--workers", type=int, default=min(2, os.cpu_count() or 1), help="processes")
     parser.add_argument(
         "--backend",
@@ -116,6 +118,7 @@ def _backend(args: argparse.Namespace) -> Backend:
 
 
 def _run(args: argparse.Namespace, console: Console) -> None:
+    args.seeds = 10 if args.seeds is None else args.seeds
     if args.seeds < 1:
         raise ValueError(f"--seeds must be >= 1, got {args.seeds}")
     groupings = args.grouping or ["four" if uses_groups(args.algorithm) else NO_GROUPING]
@@ -145,6 +148,7 @@ def _run(args: argparse.Namespace, console: Console) -> None:
 
 
 def _scaling(args: argparse.Namespace, console: Console) -> None:
+    args.seeds = args.seeds or 10
     runs = all_specs(args.seeds, args.iterations, args.profile, tuple(FAMILIES))
     backend = _backend(args)
     with _progress(console, f"scaling ({args.profile})", len(runs) * args.iterations) as advance:
@@ -180,6 +184,7 @@ def _reproduce(args: argparse.Namespace, console: Console) -> None:
         _scaling(args, console)
         return
     exp = experiment(args.name)
+    args.seeds = args.seeds or exp.seeds
     runs = specs(exp, seeds=args.seeds, iterations=args.iterations, profile=args.profile)
     backend = _backend(args)
     with _progress(console, f"{args.name} ({args.profile})", len(runs) * args.iterations) as advance:

@@ -62,3 +62,30 @@ def test_an_output_folder_of_other_settings_is_refused(tmp_path, capsys):
     assert main([*tiny, "--profile", "paper", "--out", str(out)]) == 2
     assert "holds a run with other settings" in " ".join(capsys.readouterr().err.split())
     assert (out / "results.csv").read_text() == before
+
+
+def test_sample_reuse_tells_the_union_and_survives_a_checkpoint(tmp_path, monkeypatch):
+    from groupps.algorithms.groups import GrouPS
+    from groupps.experiments.runner import RunSpec, run
+
+    told = []
+    original = GrouPS.tell
+
+    def spy(self, controllers, returns, features=None):
+        told.append(len(returns))
+        return original(self, controllers, returns, features)
+
+    monkeypatch.setattr(GrouPS, "tell", spy)
+    spec = RunSpec(iterations=6, rollouts=10, keep=10, reuse=10)
+    straight = run(spec)
+    assert told == [10, 20, 20, 20, 20, 20]  # the first iteration has nothing to reuse
+    # run() keeps its last checkpoint (iteration 3) until the sweep saves the finished run, so a
+    # second call resumes from it: it must end exactly where the straight run ended
+    path = tmp_path / "run.ckpt"
+    run(spec, checkpoint_path=path, checkpoint_every=3)
+    told.clear()
+    resumed = run(spec, checkpoint_path=path, checkpoint_every=3)
+    assert told == [20, 20, 20]
+    assert resumed.rows == straight.rows
+    no_reuse = run(RunSpec(iterations=6, rollouts=10, keep=10))
+    assert no_reuse.rows[-1]["summed_distance"] != straight.rows[-1]["summed_distance"]

@@ -35,6 +35,11 @@ def uses_groups(name: str) -> bool:
     return bool(algorithm_module(name).USES_GROUPS)
 
 
+def reuses_samples(name: str) -> bool:
+    """Whether the algorithm ``name`` can be told earlier iterations' samples with its new ones."""
+    return bool(getattr(algorithm_module(name), "REUSES_SAMPLES", True))
+
+
 def make_optimizer(
     name: str,
     features: np.ndarray,
@@ -54,4 +59,12 @@ def make_optimizer(
     return module.build(features, grouping, seed=seed, **kwargs)
 
 
-__all__ = ["ALGORITHMS", "GrouPS", "Optimizer", "algorithm_module", "make_optimizer", "uses_groups"]
+__all__ = [
+    "ALGORITHMS",
+    "GrouPS",
+    "Optimizer",
+    "algorithm_module",
+    "make_optimizer",
+    "reuses_samples",
+    "uses_groups",
+]

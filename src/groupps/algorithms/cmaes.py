@@ -14,6 +14,7 @@ from groupps.grouping import Grouping
 Array = NDArray[np.float64]
 
 USES_GROUPS = False
+REUSES_SAMPLES = False  # pycma must be told exactly the population it asked for
 
 PROFILES: dict[str, dict[str, Any]] = {
     "paper": dict(initial_variance=10**1.5),

@@ -7,12 +7,13 @@ p-value at the last iteration against the reference method) and ``<name>.png`` /
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from groupps.experiments import store
+from groupps.algorithms import reuses_samples
+from groupps.experiments import leglift, store
 from groupps.experiments.backends import Backend
 from groupps.experiments.figures import learning_curves, save_figure
 from groupps.experiments.runner import NO_GROUPING, RunSpec, check_sweep, run_sweep
@@ -29,6 +30,13 @@ class Experiment:
     reference: MethodKey
     rollouts: int = 30
     keep: int = 15
+    reuse: int = 0
+    """Earlier samples told again each iteration, for the methods that can take them (CMA-ES runs
+    with the same new rollouts and no reuse)."""
+    seeds: int = 10
+    """The default number of seeds."""
+    illustrate: Callable[[Path, Sequence[Mapping[str, Any]]], list[Path]] | None = None
+    """Draws extra pictures from the output folder and the result rows, after the runs."""
 
 
 EXPERIMENTS: dict[str, Experiment] = {
@@ -45,6 +53,23 @@ EXPERIMENTS: dict[str, Experiment] = {
             (("cmaes", NO_GROUPING), "CMA-ES (pycma)"),
         ),
         reference=("groups", "four"),
+    ),
+    "leglift": Experiment(
+        title="Humanoid lifting its left leg (paper Fig. 7, on MuJoCo)",
+        task="humanoid",
+        methods=(
+            (("groups", "five"), "GrouPS, 5 groups (torso, arms, legs)"),
+            (("groups", "one"), "GrouPS, 1 group"),
+            (("pepper", NO_GROUPING), "PePPEr"),
+            (("power", NO_GROUPING), "PoWER"),
+            (("cmaes", NO_GROUPING), "CMA-ES (pycma), no reuse"),
+        ),
+        reference=("groups", "five"),
+        rollouts=10,
+        keep=10,
+        reuse=10,
+        seeds=3,
+        illustrate=leglift.illustrate,
     ),
     "fig5": Experiment(
         title="Bimanual reaching, other split points (paper Fig. 5)",
@@ -92,6 +117,7 @@ def specs(exp: Experiment, *, seeds: int, iterations: int, profile: str) -> list
             rollouts=exp.rollouts,
             keep=exp.keep,
             profile=profile,
+            reuse=exp.reuse if reuses_samples(algorithm) else 0,
         )
         for (algorithm, grouping), _ in exp.methods
         for seed in range(seeds)
@@ -105,21 +131,22 @@ def run_experiment(
     out: Path,
     stem: str,
     *,
-    seeds: int = 10,
+    seeds: int | None = None,
     iterations: int = 100,
     profile: str = "default",
     backend: Backend | None = None,
     checkpoint_every: int = 10,
     progress: Callable[[int], None] | None = None,
 ) -> list[dict[str, Any]]:
-    """Run ``exp`` and write ``results.csv``, ``summary.csv`` and ``<stem>.png`` / ``.pdf`` into
+    """Run ``exp`` (with ``exp.seeds`` seeds unless ``seeds`` is given) and write ``results.csv``,
+    ``summary.csv`` and ``<stem>.png`` / ``.pdf`` into
     ``out``; started again on the same folder, it skips finished runs and resumes the others (see
     :func:`groupps.experiments.runner.run_sweep`).
 
     Returns the summary rows (see :func:`groupps.experiments.summary.summarise`) with the method's
     label and the profile.
     """
-    runs = specs(exp, seeds=seeds, iterations=iterations, profile=profile)
+    runs = specs(exp, seeds=seeds or exp.seeds, iterations=iterations, profile=profile)
     metric = runs[0].build()[0].metric
     rows = run_sweep(runs, out, backend=backend, checkpoint_every=checkpoint_every, progress=progress)
     summary = summarise(rows, metric, reference=exp.reference)
@@ -138,6 +165,8 @@ def run_experiment(
         rollouts_per_iteration=exp.rollouts,
     )
     save_figure(fig, Path(out) / stem)
+    if exp.illustrate is not None:
+        exp.illustrate(Path(out), rows)
     return summary
 
 

@@ -26,7 +26,7 @@ from typing import Any
 import numpy as np
 
 from groupps import checkpoint
-from groupps.algorithms import Optimizer, make_optimizer, uses_groups
+from groupps.algorithms import Optimizer, make_optimizer, reuses_samples, uses_groups
 from groupps.experiments import store
 from groupps.experiments.backends import Backend, SerialBackend, one_blas_thread
 from groupps.grouping import Grouping
@@ -50,6 +50,9 @@ class RunSpec:
     rollouts: int = 30
     keep: int = 15
     profile: str = "default"
+    reuse: int = 0
+    """Samples drawn at random from the previous iteration's set and told again with the new ones
+    (the paper's leg-lift protocol: 10 new, 10 reused, the best 10 of the 20 used)."""
 
     @property
     def name(self) -> str:
@@ -66,6 +69,10 @@ class RunSpec:
             raise ValueError(f"seed must be an integer >= 0, got {self.seed}")
         if self.keep > self.rollouts:
             raise ValueError(f"keep ({self.keep}) must not exceed rollouts ({self.rollouts})")
+        if int(self.reuse) != self.reuse or not 0 <= self.reuse <= self.rollouts:
+            raise ValueError(f"reuse must be an integer in 0..rollouts={self.rollouts}, got {self.reuse}")
+        if self.reuse and not reuses_samples(self.algorithm):
+            raise ValueError(f"{self.algorithm} cannot be told reused samples (reuse must be 0)")
         task = make_task(self.task)
         if hasattr(task, "rng"):  # the task's own randomness: a stream apart from the optimiser's
             task.rng = np.random.default_rng(np.random.SeedSequence([self.seed, 1]))
@@ -95,8 +102,8 @@ class RunSpec:
 
 
 def columns(task: Task) -> tuple[str, ...]:
-    """The result columns of a task's runs."""
-    return (*BASE_COLUMNS, task.metric, "policy_return", "mean_return")
+    """The result columns of a task's runs: its metric and any ``extra_metrics`` it reports."""
+    return (*BASE_COLUMNS, task.metric, *getattr(task, "extra_metrics", ()), "policy_return", "mean_return")
 
 
 @dataclass(frozen=True)
@@ -131,9 +138,13 @@ def run(
         if state["spec"] != spec:
             raise ValueError(f"{checkpoint_path} is a checkpoint of another run: {state['spec']}")
         task, optimizer, rows = state["task"], state["optimizer"], state["rows"]
+        reuse_rng, previous = state["reuse_rng"], state["previous"]
     else:
         task, optimizer = spec.build()
         rows = []
+        # a stream of its own, so that reuse leaves the optimiser's and the task's draws alone
+        reuse_rng = np.random.default_rng(np.random.SeedSequence([spec.seed, 2]))
+        previous = None  # the last iteration's (controllers, returns), for reuse
 
     def row(iteration: int, mean_return: float | str) -> dict[str, Any]:
         metrics = task.evaluate(optimizer.mean)
@@ -142,6 +153,7 @@ def run(
             "iteration": iteration,
             "rollouts": iteration * spec.rollouts,
             task.metric: metrics[task.metric],
+            **{name: metrics[name] for name in getattr(task, "extra_metrics", ())},
             "policy_return": metrics["return"],
             "mean_return": mean_return,
         }
@@ -150,11 +162,29 @@ def run(
         rows.append(row(0, ""))
     for iteration in range(len(rows), spec.iterations + 1):
         controllers = optimizer.ask()
-        returns = task.rollout(controllers)
-        optimizer.tell(controllers, returns)
+        if getattr(task, "state_features", False):  # the task hands back the features it saw
+            returns, seen = task.rollout(controllers)
+        else:
+            returns, seen = task.rollout(controllers), None
+        told = (controllers, returns, seen)
+        if spec.reuse and previous is not None:
+            pick = reuse_rng.choice(previous[1].shape[0], size=spec.reuse, replace=False)
+            told = tuple(
+                None if new is None else np.concatenate([new, old[pick]])
+                for new, old in zip(told, previous, strict=True)
+            )
+        optimizer.tell(told[0], told[1], features=told[2])
+        previous = told
         rows.append(row(iteration, float(returns.mean())))
         if checkpoint_path is not None and iteration % checkpoint_every == 0 and iteration < spec.iterations:
-            state = {"spec": spec, "task": task, "optimizer": optimizer, "rows": rows}
+            state = {
+                "spec": spec,
+                "task": task,
+                "optimizer": optimizer,
+                "rows": rows,
+                "reuse_rng": reuse_rng,
+                "previous": previous,
+            }
             checkpoint.save(state, checkpoint_path, kind="run")
         if on_iteration is not None:
             on_iteration()

@@ -8,8 +8,16 @@ from groupps.tasks.base import Task, grouping_of
 from groupps.tasks.bimanual import BimanualReaching
 from groupps.tasks.synergy import SynergyTask
 
+
+def _humanoid() -> Task:
+    from groupps.tasks.humanoid import HumanoidLegLift  # MuJoCo is an optional extra
+
+    return HumanoidLegLift()
+
+
 TASKS: dict[str, Callable[[], Task]] = {
     "bimanual": BimanualReaching,
+    "humanoid": _humanoid,
     **{f"bimanual-{n}": partial(BimanualReaching, n) for n in (12, 25, 50)},
     "synergy": SynergyTask,
     **{
@@ -17,7 +25,8 @@ TASKS: dict[str, Callable[[], Task]] = {
         for size in (6, 12, 24)
     },
 }
-"""Registry names -> task factories; ``bimanual-<n>`` for any n >= 2 is accepted too. ``synergy``
+"""Registry names -> task factories; ``bimanual-<n>`` for any n >= 2 is accepted too, and
+``gym:<env id>`` / ``gym-state:<env id>`` for a gymnasium environment with time or state features. ``synergy``
 has 4 groups of 3 relevant dimensions and 4 idle ones (D = 16); ``synergy-<D>`` has 4 groups of D/5
 and D/5 idle ones."""
 
@@ -29,6 +38,11 @@ def make_task(name: str) -> Task:
     match = re.fullmatch(r"bimanual-(\d+)", name)
     if match:
         return BimanualReaching(int(match.group(1)))
+    match = re.fullmatch(r"gym(-state)?:(.+)", name)
+    if match:
+        from groupps.tasks.gym import GymTask
+
+        return GymTask(match.group(2), features="state" if match.group(1) else "time")
     raise ValueError(f"unknown task {name!r}; known: {', '.join(TASKS)}")
 
 

@@ -22,6 +22,7 @@ class Task(Protocol):
     groupings : named partitions of the action dimensions
     metric : the name of the headline metric reported by :meth:`evaluate` (lower is better)
 
+    A task may list further keys of :meth:`evaluate` in ``extra_metrics`` to have them recorded.
     A task whose returns are random draws them from its attribute ``rng`` (a numpy Generator),
     which a run reseeds from its own seed.
     """

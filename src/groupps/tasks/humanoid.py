@@ -1,0 +1,209 @@
+"""Lifting the left leg without falling: the paper's second experiment on MuJoCo's humanoid.
+
+The model is the humanoid of gymnasium's MuJoCo environments (``Humanoid-v5``: 17 actuated joints;
+abdomen 3, per leg hip 3 and knee, per arm shoulder 2 and elbow). The paper's NAO in V-REP is not
+available here. Needs the ``mujoco`` extra: ``pip install "groupps[mujoco]"``.
+
+Control: a controller K (17, p) gives at each of the T = 15 control points (every 0.1 s, 1.5 s in
+all) joint-position targets ``q0 + K phi_t`` around the standing pose ``q0``, linearly interpolated in
+between and clipped to the joint ranges. The targets are tracked by PD servos: the model's motors are
+turned into MuJoCo position actuators (torque = kp (target - q) - kv dq/dt) with kp = 5 gear and
+kv = 0.5 gear per joint (gear: the motor's gear in the model) and the motors' original torque limits
+(0.4 gear).
+
+Reward, from the head's height h_t (the torso's ``head`` geom) and the left foot's height f_t at the
+control points, relative to their standing values h0 and f0 (measured at the first control point
+of the zero policy, when the model has settled on its feet)::
+
+    R = 1/T sum_t exp(-5 max(0, h0 - h_t)) (1 + 10 min(max(0, f_t - f0), 0.4))
+
+so R is in (0, 5]: 1 for standing still, 5 for standing with the left foot 0.4 m up, and about
+exp(-5) per step once the head has dropped by a metre. The reported metric is ``regret = 5 - R`` of
+the noise-free policy (lower is better), with the lowest head height and the highest left-foot lift
+over the motion.
+"""
+
+from __future__ import annotations
+
+import os
+from concurrent.futures import ProcessPoolExecutor
+from functools import lru_cache
+from pathlib import Path
+
+import numpy as np
+from numpy.typing import NDArray
+
+from groupps.features import gaussian_time_features
+from groupps.grouping import Grouping
+
+Array = NDArray[np.float64]
+
+os.environ.setdefault("MUJOCO_GL", "egl")  # read by mujoco when it is imported: headless rendering
+
+N_POINTS = 15
+POINT_SECONDS = 0.1
+SUBSTEPS = 5  # physics steps between target updates: 0.015 s at the model's 0.003 s
+MAX_RETURN = 5.0
+GROUPS = {
+    "torso": ("abdomen_y", "abdomen_z", "abdomen_x"),
+    "left_arm": ("left_shoulder1", "left_shoulder2", "left_elbow"),
+    "right_arm": ("right_shoulder1", "right_shoulder2", "right_elbow"),
+    "left_leg": ("left_hip_x", "left_hip_z", "left_hip_y", "left_knee"),
+    "right_leg": ("right_hip_x", "right_hip_z", "right_hip_y", "right_knee"),
+}
+
+
+GROUPS_ORDER = tuple(joint for joints in GROUPS.values() for joint in joints)
+
+
+def model_path() -> Path:
+    """The humanoid model file shipped with gymnasium."""
+    try:
+        import gymnasium
+    except ImportError:
+        raise ValueError(
+            'the humanoid task needs MuJoCo and gymnasium: pip install "groupps[mujoco]"'
+        ) from None
+    return Path(gymnasium.__file__).parent / "envs" / "mujoco" / "assets" / "humanoid.xml"
+
+
+@lru_cache(maxsize=1)
+def _simulator():
+    """The model with PD servos, its data, and the indices used (one per process)."""
+    try:
+        import mujoco
+    except ImportError:
+        raise ValueError(
+            'the humanoid task needs MuJoCo and gymnasium: pip install "groupps[mujoco]"'
+        ) from None
+
+    model = mujoco.MjModel.from_xml_path(str(model_path()))
+    gear = model.actuator_gear[:, 0].copy()
+    joints = model.actuator_trnid[:, 0]
+    kp, kv = 5.0 * gear, 0.5 * gear
+    model.actuator_gear[:, 0] = 1.0
+    model.actuator_gainprm[:, 0] = kp
+    model.actuator_biastype[:] = mujoco.mjtBias.mjBIAS_AFFINE
+    model.actuator_biasprm[:, :3] = np.stack([np.zeros_like(kp), -kp, -kv], axis=1)
+    model.actuator_ctrlrange[:] = model.jnt_range[joints]
+    model.actuator_forcelimited[:] = 1
+    model.actuator_forcerange[:] = np.stack([-0.4 * gear, 0.4 * gear], axis=1)
+    data = mujoco.MjData(model)
+    names = [mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_ACTUATOR, i) for i in range(model.nu)]
+    head = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, "head")
+    foot = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, "left_foot")
+    qadr = model.jnt_qposadr[joints]
+    return mujoco, model, data, names, head, foot, qadr
+
+
+def _simulate(controllers: Array, features: Array, render: tuple[int, int] | None = None):
+    """Heads' and left feet's heights at the control points, shapes (H, T) each; with ``render``
+    (height, width), also one RGB frame per control point of the first controller."""
+    mujoco, model, data, _, head, foot, qadr = _simulator()
+    steps_per_point = round(POINT_SECONDS / (model.opt.timestep * SUBSTEPS))
+    low, high = model.actuator_ctrlrange[:, 0], model.actuator_ctrlrange[:, 1]
+    heads = np.empty((controllers.shape[0], N_POINTS))
+    feet = np.empty_like(heads)
+    frames = []
+    renderer = mujoco.Renderer(model, *render) if render else None
+    for h, controller in enumerate(controllers):
+        mujoco.mj_resetData(model, data)
+        q0 = data.qpos[qadr].copy()
+        targets = np.clip(q0 + features @ controller.T, low, high)  # (T, 17)
+        previous = q0
+        for t in range(N_POINTS):
+            for s in range(1, steps_per_point + 1):
+                data.ctrl[:] = previous + (targets[t] - previous) * s / steps_per_point
+                mujoco.mj_step(model, data, nstep=SUBSTEPS)
+            previous = targets[t]
+            heads[h, t] = data.geom_xpos[head, 2]
+            feet[h, t] = data.xpos[foot, 2]
+            if renderer is not None and h == 0:
+                renderer.update_scene(data, camera="track")
+                frames.append(renderer.render().copy())
+    if renderer is not None:
+        renderer.close()
+    return heads, feet, frames
+
+
+def _standing_heights(features: Array) -> tuple[float, float]:
+    heads, feet, _ = _simulate(np.zeros((1, len(GROUPS_ORDER), features.shape[1])), features)
+    return float(heads[0, 0]), float(feet[0, 0])
+
+
+def leg_lift_return(heads: Array, feet: Array, head0: float, foot0: float) -> Array:
+    """The reward of the module's documentation from heights (H, T), shape (H,)."""
+    stand = np.exp(-5.0 * np.maximum(0.0, head0 - heads))
+    lift = np.clip(feet - foot0, 0.0, 0.4)
+    return np.mean(stand * (1.0 + 10.0 * lift), axis=1)
+
+
+def _chunk_rollout(args: tuple[Array, Array]) -> tuple[Array, Array]:
+    heads, feet, _ = _simulate(*args)
+    return heads, feet
+
+
+class HumanoidLegLift:
+    """The leg-lift task (see the module's documentation).
+
+    Parameters
+    ----------
+    n_features : Gaussian time bases over the 15 control points
+    workers : processes for rollouts (1: in this process)
+    """
+
+    name = "humanoid"
+    metric = "regret"
+    extra_metrics = ("head_height_min", "left_foot_lift_max")
+
+    def __init__(self, n_features: int = 8, workers: int = 1) -> None:
+        if int(workers) != workers or workers < 1:
+            raise ValueError(f"workers must be an integer >= 1, got {workers}")
+        self.workers = int(workers)
+        names = _simulator()[3]
+        self.joint_names: tuple[str, ...] = tuple(names)
+        self.action_dim = len(names)
+        self.features: Array = gaussian_time_features(
+            N_POINTS, np.linspace(1, N_POINTS, n_features), N_POINTS / n_features
+        )
+        index = {n: i for i, n in enumerate(names)}
+        self.groupings = {
+            "five": Grouping.from_lists([[index[j] for j in joints] for joints in GROUPS.values()], "five"),
+            "one": Grouping.from_lists([list(range(self.action_dim))], "one"),
+        }
+        self.head0, self.foot0 = _standing_heights(self.features)
+
+    def heights(self, controllers: Array) -> tuple[Array, Array]:
+        """Head and left-foot heights at the control points, shapes (H, T)."""
+        k = np.asarray(controllers, dtype=np.float64)
+        if k.ndim != 3 or k.shape[1:] != (self.action_dim, self.features.shape[1]):
+            raise ValueError(
+                f"controllers must have shape (H, {self.action_dim}, {self.features.shape[1]}), got {k.shape}"
+            )
+        if self.workers == 1 or k.shape[0] < 2:
+            heads, feet, _ = _simulate(k, self.features)
+            return heads, feet
+        chunks = np.array_split(k, min(self.workers, k.shape[0]))
+        with ProcessPoolExecutor(max_workers=self.workers) as pool:
+            parts = list(pool.map(_chunk_rollout, [(c, self.features) for c in chunks]))
+        return np.vstack([p[0] for p in parts]), np.vstack([p[1] for p in parts])
+
+    def rollout(self, controllers: Array) -> Array:
+        """Returns (positive) of controllers (H, 17, p), shape (H,)."""
+        return leg_lift_return(*self.heights(controllers), self.head0, self.foot0)
+
+    def evaluate(self, controller: Array) -> dict[str, float]:
+        """Regret, return, lowest head height and highest left-foot lift of one controller."""
+        heads, feet = self.heights(np.asarray(controller, dtype=np.float64)[None])
+        ret = float(leg_lift_return(heads, feet, self.head0, self.foot0)[0])
+        return {
+            "regret": MAX_RETURN - ret,
+            "return": ret,
+            "head_height_min": float(heads.min()),
+            "left_foot_lift_max": float(feet.max() - self.foot0),
+        }
+
+    def frames(self, controller: Array, height: int = 360, width: int = 480) -> list[NDArray[np.uint8]]:
+        """RGB frames (offscreen, ``MUJOCO_GL=egl`` by default) of the controller at every control point."""
+        *_, frames = _simulate(np.asarray(controller, dtype=np.float64)[None], self.features, (height, width))
+        return frames

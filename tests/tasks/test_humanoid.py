@@ -1,0 +1,74 @@
+"""The MuJoCo humanoid leg-lift task (needs the mujoco extra)."""
+
+import numpy as np
+import pytest
+
+pytest.importorskip("mujoco")
+pytest.importorskip("gymnasium")
+
+from groupps.cli import main
+from groupps.experiments.store import read_csv
+from groupps.tasks.humanoid import MAX_RETURN, HumanoidLegLift, leg_lift_return
+
+
+@pytest.fixture(scope="module")
+def task():
+    return HumanoidLegLift()
+
+
+def test_model_loads_with_the_five_groups(task):
+    assert task.action_dim == 17 and task.features.shape == (15, 8)
+    assert [len(g) for g in task.groupings["five"].groups] == [3, 3, 3, 4, 4]
+    names = task.joint_names
+    assert [names[d] for d in task.groupings["five"].groups[3]] == [
+        "left_hip_x",
+        "left_hip_z",
+        "left_hip_y",
+        "left_knee",
+    ]
+
+
+def test_zero_policy_keeps_the_robot_up_for_the_first_steps(task):
+    heads, _ = task.heights(np.zeros((1, 17, 8)))
+    assert np.all(heads[0, :5] > task.head0 - 0.2)  # the first half second
+    assert heads[0, 0] == pytest.approx(task.head0)
+
+
+def test_a_raised_left_foot_beats_standing():
+    standing = leg_lift_return(np.full((1, 15), 1.5), np.full((1, 15), 0.01), 1.5, 0.01)
+    raised = leg_lift_return(np.full((1, 15), 1.5), np.full((1, 15), 0.31), 1.5, 0.01)
+    fallen = leg_lift_return(np.full((1, 15), 0.5), np.full((1, 15), 0.31), 1.5, 0.01)
+    assert standing[0] == pytest.approx(1.0) and raised[0] == pytest.approx(4.0)
+    assert fallen[0] == pytest.approx(4.0 * np.exp(-5.0)) and fallen[0] > 0
+    assert leg_lift_return(np.full((1, 15), 1.5), np.full((1, 15), 2.0), 1.5, 0.01)[0] == pytest.approx(
+        MAX_RETURN
+    )
+
+
+def test_simulated_returns_match_the_formula_and_parallel_rollouts_the_serial_ones(task):
+    k = 0.2 * np.random.default_rng(0).standard_normal((4, 17, 8))
+    heads, feet = task.heights(k)
+    np.testing.assert_allclose(task.rollout(k), leg_lift_return(heads, feet, task.head0, task.foot0))
+    parallel = HumanoidLegLift(workers=2)
+    np.testing.assert_array_equal(parallel.rollout(k), task.rollout(k))
+
+
+def test_rendering_writes_a_non_blank_frame(task):
+    frames = task.frames(np.zeros((17, 8)), height=120, width=160)
+    assert len(frames) == 15 and frames[0].shape == (120, 160, 3)
+    assert frames[0].std() > 10  # not a blank image
+
+
+def test_a_three_iteration_leg_lift_reproduction_writes_its_files(tmp_path):
+    out = tmp_path / "leglift"
+    assert (
+        main(
+            ["reproduce", "leglift", "--seeds", "1", "--iterations", "3", "--workers", "2", "--out", str(out)]
+        )
+        == 0
+    )
+    rows = read_csv(out / "results.csv")
+    assert {"regret", "head_height_min", "left_foot_lift_max"} <= set(rows[0])
+    assert all(np.isfinite(float(r["regret"])) for r in rows)
+    for name in ("summary.csv", "leglift.png", "leglift.pdf", "pose.png", "motion.gif"):
+        assert (out / name).stat().st_size > 0, name
