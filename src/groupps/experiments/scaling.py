@@ -20,6 +20,7 @@ from typing import Any
 
 import numpy as np
 from matplotlib.figure import Figure
+from matplotlib.ticker import NullFormatter
 
 from groupps.experiments import store
 from groupps.experiments.backends import Backend
@@ -163,6 +164,7 @@ def scaling_figure(rows: list[dict[str, Any]]) -> Figure:
             x, y, e = (np.array(v, dtype=float) for v in zip(*points, strict=True))
             ax.errorbar(x, y, yerr=e, marker="o", capsize=3, label=label)
         ax.set_xscale("log")
+        ax.xaxis.set_minor_formatter(NullFormatter())
         ax.set_xticks(
             sorted({r["action_dim"] for r in mine}), [str(d) for d in sorted({r["action_dim"] for r in mine})]
         )
