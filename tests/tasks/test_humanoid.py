@@ -29,26 +29,29 @@ def test_model_loads_with_the_five_groups(task):
 
 
 def test_zero_policy_keeps_the_robot_up_for_the_first_steps(task):
-    heads, _ = task.heights(np.zeros((1, 17, 8)))
-    assert np.all(heads[0, :5] > task.head0 - 0.2)  # the first half second
-    assert heads[0, 0] == pytest.approx(task.head0)
+    heads, _, rights = task.heights(np.zeros((1, 17, 8)))
+    assert np.all(heads[0, :5] > task.standing[0] - 0.2)  # the first half second
+    assert heads[0, 0] == pytest.approx(task.standing[0]) and rights[0, 0] == pytest.approx(task.standing[2])
 
 
-def test_a_raised_left_foot_beats_standing():
-    standing = leg_lift_return(np.full((1, 15), 1.5), np.full((1, 15), 0.01), 1.5, 0.01)
-    raised = leg_lift_return(np.full((1, 15), 1.5), np.full((1, 15), 0.31), 1.5, 0.01)
-    fallen = leg_lift_return(np.full((1, 15), 0.5), np.full((1, 15), 0.31), 1.5, 0.01)
-    assert standing[0] == pytest.approx(1.0) and raised[0] == pytest.approx(4.0)
-    assert fallen[0] == pytest.approx(4.0 * np.exp(-5.0)) and fallen[0] > 0
-    assert leg_lift_return(np.full((1, 15), 1.5), np.full((1, 15), 2.0), 1.5, 0.01)[0] == pytest.approx(
-        MAX_RETURN
-    )
+def heights(head, left, right):
+    return tuple(np.full((1, 15), v) for v in (head, left, right))
+
+
+def test_a_raised_left_foot_beats_standing_and_falling_or_jumping_do_not_pay():
+    standing = np.array([1.5, 0.01, 0.01])
+    assert leg_lift_return(heights(1.5, 0.01, 0.01), standing)[0] == pytest.approx(1.0)
+    assert leg_lift_return(heights(1.5, 0.31, 0.01), standing)[0] == pytest.approx(4.0)
+    assert leg_lift_return(heights(1.5, 2.0, 0.01), standing)[0] == pytest.approx(MAX_RETURN)
+    fallen = leg_lift_return(heights(0.5, 0.31, 0.01), standing)[0]
+    jumped = leg_lift_return(heights(2.0, 0.51, 0.51), standing)[0]
+    assert 0 < fallen == pytest.approx(4.0 * np.exp(-5.0))
+    assert jumped == pytest.approx(5.0 * np.exp(-2.5) * np.exp(-2.5)) and jumped < 1.0
 
 
 def test_simulated_returns_match_the_formula_and_parallel_rollouts_the_serial_ones(task):
     k = 0.2 * np.random.default_rng(0).standard_normal((4, 17, 8))
-    heads, feet = task.heights(k)
-    np.testing.assert_allclose(task.rollout(k), leg_lift_return(heads, feet, task.head0, task.foot0))
+    np.testing.assert_allclose(task.rollout(k), leg_lift_return(task.heights(k), task.standing))
     parallel = HumanoidLegLift(workers=2)
     np.testing.assert_array_equal(parallel.rollout(k), task.rollout(k))
 
@@ -68,7 +71,7 @@ def test_a_three_iteration_leg_lift_reproduction_writes_its_files(tmp_path):
         == 0
     )
     rows = read_csv(out / "results.csv")
-    assert {"regret", "head_height_min", "left_foot_lift_max"} <= set(rows[0])
+    assert {"regret", "head_height_min", "left_foot_lift_max", "right_foot_lift_max"} <= set(rows[0])
     assert all(np.isfinite(float(r["regret"])) for r in rows)
     for name in ("summary.csv", "leglift.png", "leglift.pdf", "pose.png", "motion.gif"):
         assert (out / name).stat().st_size > 0, name

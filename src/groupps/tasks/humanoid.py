@@ -11,16 +11,18 @@ turned into MuJoCo position actuators (torque = kp (target - q) - kv dq/dt) with
 kv = 0.5 gear per joint (gear: the motor's gear in the model) and the motors' original torque limits
 (0.4 gear).
 
-Reward, from the head's height h_t (the torso's ``head`` geom) and the left foot's height f_t at the
-control points, relative to their standing values h0 and f0 (measured at the first control point
-of the zero policy, when the model has settled on its feet)::
+Reward, from the head's height h_t (the torso's ``head`` geom), the left foot's height f_t and the
+right (standing) foot's height g_t at the control points, relative to their standing values h0, f0
+and g0 (measured at the first control point of the zero policy, when the model has settled)::
 
-    R = 1/T sum_t exp(-5 max(0, h0 - h_t)) (1 + 10 min(max(0, f_t - f0), 0.4))
+    R = 1/T sum_t exp(-5 |h_t - h0|) exp(-5 max(0, g_t - g0)) (1 + 10 min(max(0, f_t - f0), 0.4))
 
-so R is in (0, 5]: 1 for standing still, 5 for standing with the left foot 0.4 m up, and about
-exp(-5) per step once the head has dropped by a metre. The reported metric is ``regret = 5 - R`` of
-the noise-free policy (lower is better), with the lowest head height and the highest left-foot lift
-over the motion.
+so R is in (0, 5]: 1 for standing still, 5 for standing on the right foot with the left foot 0.4 m
+up, and about exp(-5) per step once the head has moved by a metre. The head is held to its height
+both ways and the right foot to the ground because a first version, which only penalised a lower
+head, was gamed: rolling onto the back or jumping also lifts the left foot. The reported metric is
+``regret = 5 - R`` of the noise-free policy (lower is better), with the lowest head height and the
+highest lifts of both feet over the motion.
 """
 
 from __future__ import annotations
@@ -91,19 +93,22 @@ def _simulator():
     data = mujoco.MjData(model)
     names = [mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_ACTUATOR, i) for i in range(model.nu)]
     head = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, "head")
-    foot = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, "left_foot")
+    feet = tuple(
+        mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, f"{side}_foot") for side in ("left", "right")
+    )
     qadr = model.jnt_qposadr[joints]
-    return mujoco, model, data, names, head, foot, qadr
+    return mujoco, model, data, names, head, feet, qadr
 
 
 def _simulate(controllers: Array, features: Array, render: tuple[int, int] | None = None):
-    """Heads' and left feet's heights at the control points, shapes (H, T) each; with ``render``
-    (height, width), also one RGB frame per control point of the first controller."""
-    mujoco, model, data, _, head, foot, qadr = _simulator()
+    """Heights at the control points of the head, the left foot and the right foot, shapes (H, T)
+    each; with ``render`` (height, width), also one RGB frame per control point of the first
+    controller."""
+    mujoco, model, data, _, head, (foot, right), qadr = _simulator()
     steps_per_point = round(POINT_SECONDS / (model.opt.timestep * SUBSTEPS))
     low, high = model.actuator_ctrlrange[:, 0], model.actuator_ctrlrange[:, 1]
     heads = np.empty((controllers.shape[0], N_POINTS))
-    feet = np.empty_like(heads)
+    feet, rights = np.empty_like(heads), np.empty_like(heads)
     frames = []
     renderer = mujoco.Renderer(model, *render) if render else None
     for h, controller in enumerate(controllers):
@@ -118,29 +123,33 @@ def _simulate(controllers: Array, features: Array, render: tuple[int, int] | Non
             previous = targets[t]
             heads[h, t] = data.geom_xpos[head, 2]
             feet[h, t] = data.xpos[foot, 2]
+            rights[h, t] = data.xpos[right, 2]
             if renderer is not None and h == 0:
                 renderer.update_scene(data, camera="track")
                 frames.append(renderer.render().copy())
     if renderer is not None:
         renderer.close()
-    return heads, feet, frames
+    return (heads, feet, rights), frames
 
 
-def _standing_heights(features: Array) -> tuple[float, float]:
-    heads, feet, _ = _simulate(np.zeros((1, len(GROUPS_ORDER), features.shape[1])), features)
-    return float(heads[0, 0]), float(feet[0, 0])
+def _standing_heights(features: Array) -> Array:
+    """Head, left-foot and right-foot heights at the first control point of the zero policy, (3,)."""
+    heights, _ = _simulate(np.zeros((1, len(GROUPS_ORDER), features.shape[1])), features)
+    return np.array([h[0, 0] for h in heights])
 
 
-def leg_lift_return(heads: Array, feet: Array, head0: float, foot0: float) -> Array:
-    """The reward of the module's documentation from heights (H, T), shape (H,)."""
-    stand = np.exp(-5.0 * np.maximum(0.0, head0 - heads))
+def leg_lift_return(heights: tuple[Array, Array, Array], standing: Array) -> Array:
+    """The reward of the module's documentation from the heights of the head, the left foot and the
+    right foot, (H, T) each, and their standing values (3,); shape (H,)."""
+    heads, feet, rights = heights
+    head0, foot0, right0 = standing
+    upright = np.exp(-5.0 * np.abs(heads - head0)) * np.exp(-5.0 * np.maximum(0.0, rights - right0))
     lift = np.clip(feet - foot0, 0.0, 0.4)
-    return np.mean(stand * (1.0 + 10.0 * lift), axis=1)
+    return np.mean(upright * (1.0 + 10.0 * lift), axis=1)
 
 
-def _chunk_rollout(args: tuple[Array, Array]) -> tuple[Array, Array]:
-    heads, feet, _ = _simulate(*args)
-    return heads, feet
+def _chunk_rollout(args: tuple[Array, Array]) -> tuple[Array, Array, Array]:
+    return _simulate(*args)[0]
 
 
 class HumanoidLegLift:
@@ -154,7 +163,7 @@ class HumanoidLegLift:
 
     name = "humanoid"
     metric = "regret"
-    extra_metrics = ("head_height_min", "left_foot_lift_max")
+    extra_metrics = ("head_height_min", "left_foot_lift_max", "right_foot_lift_max")
 
     def __init__(self, n_features: int = 8, workers: int = 1) -> None:
         if int(workers) != workers or workers < 1:
@@ -171,39 +180,40 @@ class HumanoidLegLift:
             "five": Grouping.from_lists([[index[j] for j in joints] for joints in GROUPS.values()], "five"),
             "one": Grouping.from_lists([list(range(self.action_dim))], "one"),
         }
-        self.head0, self.foot0 = _standing_heights(self.features)
+        self.standing = _standing_heights(self.features)
+        """Head, left-foot and right-foot heights of the settled standing pose, (3,)."""
 
-    def heights(self, controllers: Array) -> tuple[Array, Array]:
-        """Head and left-foot heights at the control points, shapes (H, T)."""
+    def heights(self, controllers: Array) -> tuple[Array, Array, Array]:
+        """Head, left-foot and right-foot heights at the control points, shapes (H, T)."""
         k = np.asarray(controllers, dtype=np.float64)
         if k.ndim != 3 or k.shape[1:] != (self.action_dim, self.features.shape[1]):
             raise ValueError(
                 f"controllers must have shape (H, {self.action_dim}, {self.features.shape[1]}), got {k.shape}"
             )
         if self.workers == 1 or k.shape[0] < 2:
-            heads, feet, _ = _simulate(k, self.features)
-            return heads, feet
+            return _simulate(k, self.features)[0]
         chunks = np.array_split(k, min(self.workers, k.shape[0]))
         with ProcessPoolExecutor(max_workers=self.workers) as pool:
             parts = list(pool.map(_chunk_rollout, [(c, self.features) for c in chunks]))
-        return np.vstack([p[0] for p in parts]), np.vstack([p[1] for p in parts])
+        return tuple(np.vstack([p[i] for p in parts]) for i in range(3))
 
     def rollout(self, controllers: Array) -> Array:
         """Returns (positive) of controllers (H, 17, p), shape (H,)."""
-        return leg_lift_return(*self.heights(controllers), self.head0, self.foot0)
+        return leg_lift_return(self.heights(controllers), self.standing)
 
     def evaluate(self, controller: Array) -> dict[str, float]:
-        """Regret, return, lowest head height and highest left-foot lift of one controller."""
-        heads, feet = self.heights(np.asarray(controller, dtype=np.float64)[None])
-        ret = float(leg_lift_return(heads, feet, self.head0, self.foot0)[0])
+        """Regret, return, lowest head height and highest lifts of both feet of one controller."""
+        heights = self.heights(np.asarray(controller, dtype=np.float64)[None])
+        ret = float(leg_lift_return(heights, self.standing)[0])
         return {
             "regret": MAX_RETURN - ret,
             "return": ret,
-            "head_height_min": float(heads.min()),
-            "left_foot_lift_max": float(feet.max() - self.foot0),
+            "head_height_min": float(heights[0].min()),
+            "left_foot_lift_max": float(heights[1].max() - self.standing[1]),
+            "right_foot_lift_max": float(heights[2].max() - self.standing[2]),
         }
 
     def frames(self, controller: Array, height: int = 360, width: int = 480) -> list[NDArray[np.uint8]]:
         """RGB frames (offscreen, ``MUJOCO_GL=egl`` by default) of the controller at every control point."""
-        *_, frames = _simulate(np.asarray(controller, dtype=np.float64)[None], self.features, (height, width))
+        _, frames = _simulate(np.asarray(controller, dtype=np.float64)[None], self.features, (height, width))
         return frames
