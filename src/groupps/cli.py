@@ -147,20 +147,26 @@ def _run(args: argparse.Namespace, console: Console) -> None:
     console.print(f"wrote {args.out / 'results.csv'} and {len(runs)} run folders in {args.out / 'runs'}")
 
 
+def _sweep_options(
+    args: argparse.Namespace, backend: Backend, advance: Callable[[int], None]
+) -> dict[str, Any]:
+    """The keyword arguments every experiment takes from the command line."""
+    return dict(
+        seeds=args.seeds,
+        iterations=args.iterations,
+        profile=args.profile,
+        backend=backend,
+        checkpoint_every=args.checkpoint_every,
+        progress=advance,
+    )
+
+
 def _scaling(args: argparse.Namespace, console: Console) -> None:
     args.seeds = args.seeds or 10
     runs = all_specs(args.seeds, args.iterations, args.profile, tuple(FAMILIES))
     backend = _backend(args)
     with _progress(console, f"scaling ({args.profile})", len(runs) * args.iterations) as advance:
-        rows = scaling(
-            args.out,
-            seeds=args.seeds,
-            iterations=args.iterations,
-            profile=args.profile,
-            backend=backend,
-            checkpoint_every=args.checkpoint_every,
-            progress=advance,
-        )
+        rows = scaling(args.out, **_sweep_options(args, backend, advance))
     table = Table(title=f"final metric at iteration {args.iterations} (mean ± std over seeds)")
     for name in ("task", "D", "method", "final", "p vs matching", "angle to W* (deg)", "activity = truth"):
         table.add_column(name)
@@ -188,16 +194,7 @@ def _reproduce(args: argparse.Namespace, console: Console) -> None:
     runs = specs(exp, seeds=args.seeds, iterations=args.iterations, profile=args.profile)
     backend = _backend(args)
     with _progress(console, f"{args.name} ({args.profile})", len(runs) * args.iterations) as advance:
-        summary = reproduce(
-            args.name,
-            args.out,
-            seeds=args.seeds,
-            iterations=args.iterations,
-            profile=args.profile,
-            backend=backend,
-            checkpoint_every=args.checkpoint_every,
-            progress=advance,
-        )
+        summary = reproduce(args.name, args.out, **_sweep_options(args, backend, advance))
     _print_summary(console, summary, make_task(exp.task).metric)
     console.print(f"wrote results.csv, summary.csv, {args.name}.png and {args.name}.pdf in {args.out}")
 
