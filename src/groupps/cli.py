@@ -55,7 +55,11 @@ def _add_common(parser: argparse.ArgumentParser) -> None:
 
 
 def _parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="groupps", description=__doc__)
+    parser = argparse.ArgumentParser(
+        prog="groupps",
+        description="Sample-efficient policy search in sparse latent spaces: GrouPS and baselines, "
+        "the paper's experiments, and tools to look at what was learned.",
+    )
     commands = parser.add_subparsers(dest="command", required=True)
     run = commands.add_parser("run", help="run an algorithm on a task over several seeds")
     run.add_argument("--task", default="bimanual", help=f"one of: {', '.join(TASKS)}")
