@@ -5,7 +5,7 @@ from groupps.algorithms.groups import GrouPS
 from groupps.algorithms.vb import GFAPosterior, fit_group_factor_analysis
 from groupps.features import gaussian_time_features
 from groupps.grouping import Grouping
-from groupps.tasks import BimanualReaching, make_task
+from groupps.tasks import BimanualReaching, SynergyTask, make_task
 
 __version__ = "0.1.0"
 
@@ -15,6 +15,7 @@ __all__ = [
     "GrouPS",
     "Grouping",
     "Optimizer",
+    "SynergyTask",
     "fit_group_factor_analysis",
     "gaussian_time_features",
     "make_task",
