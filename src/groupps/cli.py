@@ -72,6 +72,9 @@ def _parser() -> argparse.ArgumentParser:
     )
     run.add_argument("--rollouts", type=int, default=30, help="rollouts sampled per iteration")
     run.add_argument("--keep", type=int, default=15, help="best rollouts used for each update")
+    run.add_argument(
+        "--reuse", type=int, default=0, help="earlier samples told again with each iteration's new rollouts"
+    )
     _add_common(run)
     rep = commands.add_parser("reproduce", help="reproduce one of the paper's experiments")
     rep.add_argument("name", help=f"one of: {', '.join(EXPERIMENTS)}, scaling")
@@ -136,6 +139,7 @@ def _run(args: argparse.Namespace, console: Console) -> None:
             rollouts=args.rollouts,
             keep=args.keep,
             profile=args.profile,
+            reuse=args.reuse,
         )
         for grouping in groupings
         for seed in range(args.seeds)

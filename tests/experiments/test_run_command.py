@@ -62,6 +62,8 @@ def test_same_seed_same_numbers_whatever_the_workers(tmp_path):
             "power does not use groups: its grouping must be 'none'",
         ),
         (["--grouping", "none"], "groups needs a grouping; bimanual has: one, arms"),
+        (["--algorithm", "cmaes", "--reuse", "5"], "cmaes cannot be told reused samples"),
+        (["--reuse", "31"], r"reuse must be an integer in 0..rollouts=30"),
     ],
 )
 def test_bad_input_is_an_error_and_writes_nothing(tmp_path, capsys, args, message):
