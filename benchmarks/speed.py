@@ -69,19 +69,24 @@ def update_problem(rollouts: int = 30, steps: int = 25, dim: int = 12, n_feature
     controllers = w @ rng.standard_normal((kept, latent, n_features)) + 0.3 * rng.standard_normal(
         (kept, dim, n_features)
     )
-    actions = np.einsum("hdp,tp->htd", controllers, phi)
     weights = rng.uniform(0.5, 1.5, kept)
     g = grouping.n_groups
     start = (np.zeros((dim, n_features)), w, np.full(g, 10.0), np.ones((g, latent)))
-    return actions, phi, weights, grouping, start
+    return controllers, phi, weights, grouping, start
 
 
-def groups_update(problem, tol: float | None) -> Callable[[], vb.GFAPosterior]:
-    """One GrouPS update (building the data, initialising q, the sweeps) as a callable."""
-    actions, phi, weights, grouping, (m, w, tau, alpha) = problem
+def groups_update(problem, tol: float | None, per_step: bool = False) -> Callable[[], vb.GFAPosterior]:
+    """One GrouPS update (building the data, initialising q, the sweeps) as a callable: on the
+    controllers' virtual steps, as GrouPS runs it with time features, or with ``per_step`` on the
+    actions at every step, as with state features."""
+    controllers, phi, weights, grouping, (m, w, tau, alpha) = problem
+    actions = np.einsum("hdp,tp->htd", controllers, phi)
 
     def update() -> vb.GFAPosterior:
-        data = vb.GFAData.build(actions, phi, weights, grouping)
+        if per_step:
+            data = vb.GFAData.build(actions, phi, weights, grouping)
+        else:
+            data = vb.GFAData.from_controllers(controllers, phi, weights, grouping)
         priors = vb.Priors(m, a_alpha=1e-3, b_alpha=1e-3, a_tau=10.0, b_tau=10.0)
         post = vb.initial_posterior(data, m, w, tau, alpha, priors)
         return vb.fit_posterior(post, data, priors, max_sweeps=20, tol=tol)
@@ -115,6 +120,7 @@ def main() -> None:
         "machine": {"python": platform.python_version(), "numpy": np.__version__, "cma": cma.__version__},
     }
     paper = update_problem()
+    t_steps = median_time(groups_update(paper, None, per_step=True), args.repeat)
     t20 = median_time(groups_update(paper, None), args.repeat)
     tstop = median_time(groups_update(paper, 1e-6), args.repeat)
     tell, ask = cma_tell()
@@ -122,6 +128,7 @@ def main() -> None:
     sweeps = len(groups_update(paper, 1e-6)().elbo)
     results["paper_size"] = {
         "groups_20_sweeps_s": t20,
+        "groups_20_sweeps_per_step_data_s": t_steps,
         "groups_convergence_stop_s": tstop,
         "convergence_stop_sweeps": sweeps,
         "pycma_tell_s": tcma,
@@ -129,7 +136,10 @@ def main() -> None:
         "ratio_convergence_stop": tstop / tcma,
     }
     print(
-        f"a. GrouPS update, 20 sweeps: {t20 * 1e3:.2f} ms; "
+        f"a. GrouPS update on the actions at every step (state features), 20 sweeps: {t_steps * 1e3:.2f} ms"
+    )
+    print(
+        f"   GrouPS update, 20 sweeps: {t20 * 1e3:.2f} ms; "
         f"with the stop ({sweeps} sweeps): {tstop * 1e3:.2f} ms"
     )
     print(
@@ -141,10 +151,16 @@ def main() -> None:
         base = None
         for size in sizes:
             problem = update_problem(**{name: size})
-            update = groups_update(problem, None)
+            update = groups_update(problem, None)  # (the actions themselves are not part of the data)
             seconds = median_time(update, max(2, args.repeat // 2))
             memory = peak_memory(update)
-            data_bytes = problem[0].nbytes
+            data_bytes = (
+                8
+                * (size if name == "rollouts" else 30)
+                // 2
+                * (size if name == "steps" else 25)
+                * (size if name == "dim" else 12)
+            )  # the kept rollouts' actions
             base = base or (seconds, memory)
             row = {
                 "grows": name,

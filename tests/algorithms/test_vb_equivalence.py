@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from groupps.algorithms import vb
+from groupps.features import gaussian_time_features
 
 from .test_vb import GROUPINGS, make_problem
 from .vb_reference import sweep as reference_sweep
@@ -26,3 +27,32 @@ def test_vectorised_sweeps_equal_the_loop_version(grouping, shared_features):
         q = reference_sweep(data.actions, phi, data.weights, groups, prior, q)
         for name in ARRAYS:
             np.testing.assert_allclose(getattr(post, name), q[name], rtol=1e-9, atol=1e-12, err_msg=name)
+
+
+@pytest.mark.parametrize(("steps", "n_features"), [(25, 11), (3, 5)])
+def test_controller_space_data_gives_the_same_fit_as_the_actions(steps, n_features):
+    """Virtual steps from C = sum_t phi phi^T / s give the same posterior (but z) and ELBO as the
+    actions a_ht = K_h phi_t themselves, also with fewer steps than features (C singular)."""
+    rng = np.random.default_rng(8)
+    phi = gaussian_time_features(steps, np.linspace(0, steps + 1, n_features), 2.0)
+    controllers = rng.standard_normal((7, 6, n_features))
+    weights = rng.uniform(0.2, 1.5, 7)
+    groups = [[0, 1, 2], [3], [4, 5]]
+    actions = np.einsum("ndp,tp->ntd", controllers, phi)
+    fits = []
+    for data in (
+        vb.GFAData.build(actions, phi, weights, groups),
+        vb.GFAData.from_controllers(controllers, phi, weights, groups),
+    ):
+        priors = vb.Priors(np.zeros((6, n_features)), a_tau=2.0, b_tau=3.0, a_alpha=0.5, b_alpha=0.5)
+        post = vb.initial_posterior(
+            data, priors.m_prior, np.ones((6, 2)) * [1, -1], np.ones(3), np.ones((3, 2)), priors
+        )
+        fits.append(vb.fit_posterior(post, data, priors, max_sweeps=15, tol=None))
+    for name in ARRAYS:
+        if not name.startswith("z_"):
+            np.testing.assert_allclose(
+                getattr(fits[1], name), getattr(fits[0], name), rtol=1e-8, atol=1e-10, err_msg=name
+            )
+    np.testing.assert_allclose(fits[1].elbo, fits[0].elbo, rtol=1e-10)
+    np.testing.assert_allclose(fits[1].z_scale, fits[0].z_scale, rtol=1e-8)

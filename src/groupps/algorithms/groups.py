@@ -147,7 +147,8 @@ class GrouPS(Optimizer):
         self.tau: Array = np.full(g, 1.0 / initial_variance)
         self.alpha: Array = np.ones((g, k))
         self.posterior: vb.GFAPosterior | None = None
-        """The variational posterior of the last update."""
+        """The variational posterior of the last update (with time features, its ``z_mean`` is over
+        the virtual steps of :meth:`~groupps.algorithms.vb.GFAData.from_controllers`)."""
 
     @property
     def mean(self) -> Array:
@@ -172,15 +173,14 @@ class GrouPS(Optimizer):
             raise ValueError(f"tell needs at least keep={self.keep} rollouts, got {k.shape[0]}")
         index, weights = best_rollouts(r, self.keep, self.weight_total)
         if features is None:
-            phi = self.features
-            actions = np.einsum("hdp,tp->htd", k[index], phi)
+            # shared time features: the fit runs on p virtual steps, whatever T is
+            data = vb.GFAData.from_controllers(k[index], self.features, weights, self.grouping)
         else:
             phi = check_features(features, self.n_features, k.shape[0])
             if phi.ndim != 3:
                 raise ValueError(f"features given to tell must have shape (H, T, p), got {phi.shape}")
-            phi = phi[index]
-            actions = np.einsum("hdp,htp->htd", k[index], phi)
-        data = vb.GFAData.build(actions, phi, weights, self.grouping)
+            actions = np.einsum("hdp,htp->htd", k[index], phi[index])
+            data = vb.GFAData.build(actions, phi[index], weights, self.grouping)
         post = self._fit(data)
         self.posterior = post
         self.m = post.m_mean

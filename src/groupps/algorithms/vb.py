@@ -57,6 +57,15 @@ class Priors:
                 raise ValueError(f"{name} must be finite and > 0, got {value}")
 
 
+def _check_weights(weights: ArrayLike, n: int) -> Array:
+    w = np.asarray(weights, dtype=np.float64)
+    if w.shape != (n,):
+        raise ValueError(f"weights must have shape ({n},), got {w.shape}")
+    if not np.all(np.isfinite(w)) or np.any(w < 0) or not w.sum() > 0:
+        raise ValueError("weights must be finite, non-negative and not all zero")
+    return w
+
+
 @dataclass(frozen=True)
 class GFAData:
     """Weighted observations and the statistics every update reuses.
@@ -129,33 +138,99 @@ class GFAData:
         if phi.shape[-2] != t:
             raise ValueError(f"features have {phi.shape[-2]} steps, actions have {t}")
         phi = np.broadcast_to(phi, (n, t, phi.shape[-1]))
-        w = np.asarray(weights, dtype=np.float64)
-        if w.shape != (n,):
-            raise ValueError(f"weights must have shape ({n},), got {w.shape}")
-        if not np.all(np.isfinite(w)) or np.any(w < 0) or not w.sum() > 0:
-            raise ValueError("weights must be finite, non-negative and not all zero")
+        w = _check_weights(weights, n)
         s = np.einsum("ntp,ntp->nt", phi, phi)
-        step_weight = w[:, None] / s
+        return cls._assemble(
+            a,
+            phi,
+            w,
+            grouping,
+            step_weight=w[:, None] / s,
+            weighted_steps=float(t * w.sum()),
+            log_2pi_s=float(np.sum(w[:, None] * np.log(2 * np.pi * s))),
+        )
+
+    @classmethod
+    def from_controllers(
+        cls,
+        controllers: ArrayLike,
+        features: ArrayLike,
+        weights: ArrayLike,
+        groups: Grouping | Sequence[Sequence[int]],
+    ) -> GFAData:
+        """The data of rollouts that ran linear controllers on shared time features, at a cost
+        independent of the number of steps.
+
+        Equivalent, for every update and for the ELBO, to ``build`` with the actions
+        ``a_ht = K_h phi_t``: each sum over steps in them is a sum of products of linear functions
+        of phi_t weighted by 1/s_t, that is a bilinear form in C = sum_t phi_t phi_t^T / s_t. Writing
+        C = L L^T, the T steps are replaced by p virtual steps with features the columns of L, actions
+        K_h L and weight omega_h; only the step count (in ``weighted_steps``) and sum_t log(2 pi s_t)
+        still come from the real steps. The posterior's ``z_mean`` then has one row per virtual step.
+
+        Parameters
+        ----------
+        controllers : (N, D, p)
+        features : (T, p) shared by all rollouts
+        weights : (N,), groups : as for :meth:`build`
+        """
+        k = np.asarray(controllers, dtype=np.float64)
+        if k.ndim != 3:
+            raise ValueError(f"controllers must have shape (N, D, p), got {k.shape}")
+        n, d, p = k.shape
+        if not np.all(np.isfinite(k)):
+            raise ValueError("controllers contain non-finite values")
+        phi = check_features(features, p)
+        if phi.ndim != 2:
+            raise ValueError(f"features must have shape (T, {p}), got {phi.shape}")
+        grouping = as_grouping(groups)
+        grouping.check_action_dim(d)
+        w = _check_weights(weights, n)
+        s = np.einsum("tp,tp->t", phi, phi)
+        eigenvalues, eigenvectors = np.linalg.eigh((phi / s[:, None]).T @ phi)
+        virtual = (eigenvectors * np.sqrt(np.clip(eigenvalues, 0.0, None))).T  # (p virtual steps, p)
+        return cls._assemble(
+            np.einsum("ndp,jp->njd", k, virtual),
+            np.broadcast_to(virtual, (n, p, p)),
+            w,
+            grouping,
+            step_weight=np.broadcast_to(w[:, None], (n, p)),
+            weighted_steps=float(phi.shape[0] * w.sum()),
+            log_2pi_s=float(w.sum() * np.sum(np.log(2 * np.pi * s))),
+        )
+
+    @classmethod
+    def _assemble(
+        cls,
+        actions: Array,
+        phi: Array,
+        weights: Array,
+        grouping: Grouping,
+        *,
+        step_weight: Array,
+        weighted_steps: float,
+        log_2pi_s: float,
+    ) -> GFAData:
+        n, t, d = actions.shape
         flat_features = phi.reshape(n * t, -1)
-        flat_step_weight = step_weight.reshape(-1)
-        order = np.argsort(grouping.group_of, kind="stable")
+        flat_step_weight = np.ascontiguousarray(step_weight).reshape(-1)
         feature_gram = (flat_features * flat_step_weight[:, None]).T @ flat_features
         eigenvalues, eigenvectors = np.linalg.eigh(feature_gram)
         return cls(
-            actions=a,
+            actions=actions,
             features=phi,
-            weights=w,
+            weights=weights,
             grouping=grouping,
             step_weight=step_weight,
-            weighted_steps=float(t * w.sum()),
+            weighted_steps=weighted_steps,
             feature_gram=feature_gram,
             gram_eigenvalues=np.clip(eigenvalues, 0.0, None),
             gram_eigenvectors=eigenvectors,
-            log_2pi_s=float(np.sum(w[:, None] * np.log(2 * np.pi * s))),
-            flat_actions=a.reshape(n * t, d),
+            log_2pi_s=log_2pi_s,
+            flat_actions=actions.reshape(n * t, d),
             flat_features=flat_features,
             flat_step_weight=flat_step_weight,
-            group_order=order,
+            group_order=np.argsort(grouping.group_of, kind="stable"),
             group_starts=np.concatenate([[0], np.cumsum(grouping.sizes)[:-1]]).astype(np.intp),
         )
 
