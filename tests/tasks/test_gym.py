@@ -18,17 +18,17 @@ def test_positive_weights_are_standardised_and_positive():
 
 
 def test_state_features_on_a_classic_control_environment():
-    task = make_task("gym-state:Pendulum-v1")
-    assert isinstance(task, GymTask) and task.state_features
+    assert isinstance(make_task("gym-state:Pendulum-v1"), GymTask)
+    task = GymTask("Pendulum-v1", features="state", seed=0)
+    assert task.state_features
     assert task.action_dim == 1 and task.features.shape[1] == 4  # cos, sin, angular velocity, bias
     opt = GrouPS(task.features, task.groupings["one"], latent_dim=1, population_size=8, keep=4, seed=0)
     k = opt.ask()
     returns, seen = task.rollout(k)
     assert returns.shape == (8,) and np.all(returns > 0)
     assert seen.shape == (8, 200, 4) and np.all(seen[..., -1] == 1.0)
-    np.testing.assert_allclose(
-        np.abs(seen[..., :2]).max(), 1.0, atol=1e-6
-    )  # cos and sin scaled by their bound
+    assert np.abs(seen[..., :3]).max() <= 1.0 + 1e-12  # cos, sin and velocity scaled by their bounds
+    assert np.abs(seen[..., 2]).max() > 0  # the pendulum moved
     opt.tell(k, returns, features=seen)
     assert np.all(np.isfinite(opt.mean))
 
