@@ -77,19 +77,8 @@ class PePPEr(GrouPS):
 
     def _fit(self, data: vb.GFAData) -> vb.GFAPosterior:
         """``inner_iterations`` EM steps from the current parameters."""
-        k = self.latent_dim
-        post = vb.GFAPosterior(
-            m_mean=self.m,
-            m_cov=np.zeros((1, self.n_features, self.n_features)),
-            w_mean=self.w,
-            w_cov=np.zeros((1, k, k)),
-            z_mean=np.zeros((*data.actions.shape[:2], k)),
-            z_scale=np.eye(k),
-            alpha_shape=np.ones(1),
-            alpha_rate=np.ones((1, k)),
-            tau_shape=np.ones(1),
-            tau_rate=1.0 / self.tau,
-        )
+        g, k = 1, self.latent_dim  # alpha is unused: EM has no prior on W
+        post = vb.initial_posterior(data, self.m, self.w, self.tau, np.ones((g, k)), vb.Priors(self.m))
         for _ in range(self.inner_iterations):
             post = em_step(post, data)
         return post
