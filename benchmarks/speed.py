@@ -154,13 +154,8 @@ def main() -> None:
             update = groups_update(problem, None)  # (the actions themselves are not part of the data)
             seconds = median_time(update, max(2, args.repeat // 2))
             memory = peak_memory(update)
-            data_bytes = (
-                8
-                * (size if name == "rollouts" else 30)
-                // 2
-                * (size if name == "steps" else 25)
-                * (size if name == "dim" else 12)
-            )  # the kept rollouts' actions
+            controllers, phi = problem[:2]
+            data_bytes = 8 * controllers.shape[0] * phi.shape[0] * controllers.shape[1]  # the kept actions
             base = base or (seconds, memory)
             row = {
                 "grows": name,

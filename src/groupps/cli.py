@@ -21,7 +21,7 @@ from groupps.experiments.backends import BACKENDS, Backend, make_backend
 from groupps.experiments.figures import save_figure
 from groupps.experiments.reproduce import EXPERIMENTS, experiment, reproduce, specs
 from groupps.experiments.runner import NO_GROUPING, RunSpec, check_sweep, load_run, run_sweep
-from groupps.experiments.scaling import FAMILIES, all_specs, scaling
+from groupps.experiments.scaling import FAMILIES, all_specs, experiments, scaling
 from groupps.experiments.summary import summarise
 from groupps.experiments.synergies import (
     DEFAULT_THRESHOLD,
@@ -172,6 +172,11 @@ def _sweep_options(
 def _scaling(args: argparse.Namespace, console: Console) -> None:
     args.seeds = args.seeds or 10
     runs = all_specs(args.seeds, args.iterations, args.profile, tuple(FAMILIES))
+    # the command line's settings are shared by every experiment of the study: checking the first
+    # before the progress bar shows bad input as its error alone (scaling() checks them all)
+    check_sweep(
+        specs(experiments()[0][1], seeds=args.seeds, iterations=args.iterations, profile=args.profile)
+    )
     backend = _backend(args)
     with _progress(console, f"scaling ({args.profile})", len(runs) * args.iterations) as advance:
         rows = scaling(args.out, **_sweep_options(args, backend, advance))
@@ -200,6 +205,7 @@ def _reproduce(args: argparse.Namespace, console: Console) -> None:
     exp = experiment(args.name)
     args.seeds = args.seeds or exp.seeds
     runs = specs(exp, seeds=args.seeds, iterations=args.iterations, profile=args.profile)
+    check_sweep(runs)  # before the progress bar, so that bad input shows only its error
     backend = _backend(args)
     with _progress(console, f"{args.name} ({args.profile})", len(runs) * args.iterations) as advance:
         summary = reproduce(args.name, args.out, **_sweep_options(args, backend, advance))

@@ -16,8 +16,9 @@ from groupps.algorithms import reuses_samples
 from groupps.experiments import leglift, store
 from groupps.experiments.backends import Backend
 from groupps.experiments.figures import learning_curves, save_figure
-from groupps.experiments.runner import NO_GROUPING, RunSpec, check_sweep, run_sweep
+from groupps.experiments.runner import NO_GROUPING, RunSpec, run_sweep
 from groupps.experiments.summary import MethodKey, summarise
+from groupps.tasks import make_task
 
 
 @dataclass(frozen=True)
@@ -104,7 +105,8 @@ def experiment(name: str) -> Experiment:
 
 
 def specs(exp: Experiment, *, seeds: int, iterations: int, profile: str) -> list[RunSpec]:
-    """The runs of an experiment, checked (``ValueError`` for a bad setting)."""
+    """The runs of an experiment (checked by :func:`~groupps.experiments.runner.run_sweep`, or by
+    :func:`~groupps.experiments.runner.check_sweep` before)."""
     if int(seeds) != seeds or seeds < 1:
         raise ValueError(f"seeds must be an integer >= 1, got {seeds}")
     runs = [
@@ -122,7 +124,6 @@ def specs(exp: Experiment, *, seeds: int, iterations: int, profile: str) -> list
         for (algorithm, grouping), _ in exp.methods
         for seed in range(seeds)
     ]
-    check_sweep(runs)
     return runs
 
 
@@ -147,7 +148,7 @@ def run_experiment(
     label and the profile.
     """
     runs = specs(exp, seeds=seeds or exp.seeds, iterations=iterations, profile=profile)
-    metric = runs[0].build()[0].metric
+    metric = make_task(exp.task).metric
     rows = run_sweep(runs, out, backend=backend, checkpoint_every=checkpoint_every, progress=progress)
     summary = summarise(rows, metric, reference=exp.reference)
     labels = dict(exp.methods)

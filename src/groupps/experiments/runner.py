@@ -108,10 +108,12 @@ def columns(task: Task) -> tuple[str, ...]:
 
 @dataclass(frozen=True)
 class RunResult:
-    """Rows of one run (iteration 0 is the initial policy) and its final policy's arrays."""
+    """Rows of one run (iteration 0 is the initial policy), their columns, and the final policy's
+    arrays."""
 
     spec: RunSpec
     rows: list[dict[str, Any]]
+    columns: tuple[str, ...]
     policy: dict[str, np.ndarray]
 
 
@@ -189,7 +191,7 @@ def run(
         if on_iteration is not None:
             on_iteration()
     policy = {**optimizer.policy(), "joint_names": np.array(task.joint_names)}
-    return RunResult(spec, rows, policy)
+    return RunResult(spec, rows, columns(task), policy)
 
 
 def run_folder(out: Path, spec: RunSpec) -> Path:
@@ -201,9 +203,8 @@ def save_run(result: RunResult, out: Path) -> None:
     """Write a finished run's metrics.csv and policy.npz (last: its presence marks the run finished),
     then remove its checkpoint."""
     folder = run_folder(out, result.spec)
-    task = make_task(result.spec.task)
     store.write_json(folder / "config.json", asdict(result.spec))
-    store.write_csv(folder / "metrics.csv", result.rows, columns(task))
+    store.write_csv(folder / "metrics.csv", result.rows, result.columns)
     store.write_npz(folder / "policy.npz", result.policy)
     (folder / CHECKPOINT).unlink(missing_ok=True)
 

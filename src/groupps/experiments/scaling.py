@@ -26,7 +26,7 @@ from groupps.experiments import store
 from groupps.experiments.backends import Backend
 from groupps.experiments.figures import save_figure
 from groupps.experiments.reproduce import Experiment, run_experiment, specs
-from groupps.experiments.runner import NO_GROUPING, RunSpec, load_run
+from groupps.experiments.runner import NO_GROUPING, RunSpec, check_sweep, load_run
 from groupps.experiments.summary import MethodKey
 from groupps.experiments.synergies import factor_activity
 from groupps.tasks import SynergyTask, make_task
@@ -70,7 +70,7 @@ def experiments(families: tuple[str, ...] = tuple(FAMILIES)) -> list[tuple[str, 
 
 
 def all_specs(seeds: int, iterations: int, profile: str, families: tuple[str, ...]) -> list[RunSpec]:
-    """Every run of the study, checked."""
+    """Every run of the study (unchecked)."""
     return [
         spec
         for _, exp in experiments(families)
@@ -109,7 +109,8 @@ def scaling(
     progress: Callable[[int], None] | None = None,
 ) -> list[dict[str, Any]]:
     """Run the study into ``out``; returns the rows of ``out/summary.csv``."""
-    all_specs(seeds, iterations, profile, families)  # check everything before any file is written
+    for _, exp in experiments(families):  # check everything before any file is written
+        check_sweep(specs(exp, seeds=seeds, iterations=iterations, profile=profile))
     out = Path(out)
     rows: list[dict[str, Any]] = []
     for family, exp in experiments(families):
