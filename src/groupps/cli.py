@@ -170,7 +170,7 @@ def _sweep_options(
 
 
 def _scaling(args: argparse.Namespace, console: Console) -> None:
-    args.seeds = args.seeds or 10
+    args.seeds = 10 if args.seeds is None else args.seeds
     runs = all_specs(args.seeds, args.iterations, args.profile, tuple(FAMILIES))
     # the command line's settings are shared by every experiment of the study: checking the first
     # before the progress bar shows bad input as its error alone (scaling() checks them all)
@@ -203,7 +203,7 @@ def _reproduce(args: argparse.Namespace, console: Console) -> None:
         _scaling(args, console)
         return
     exp = experiment(args.name)
-    args.seeds = args.seeds or exp.seeds
+    args.seeds = exp.seeds if args.seeds is None else args.seeds
     runs = specs(exp, seeds=args.seeds, iterations=args.iterations, profile=args.profile)
     check_sweep(runs)  # before the progress bar, so that bad input shows only its error
     backend = _backend(args)

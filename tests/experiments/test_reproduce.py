@@ -36,6 +36,13 @@ def test_reproduce_fig4_at_a_tiny_size_writes_every_file(tmp_path):
     assert (out / "fig4.pdf").read_bytes()[:5] == b"%PDF-"
 
 
+@pytest.mark.parametrize("name", ["fig4", "scaling"])
+def test_zero_seeds_is_an_error_not_the_default(tmp_path, capsys, name):
+    assert main(["reproduce", name, "--seeds", "0", "--out", str(tmp_path / "x")]) == 2
+    assert "seeds must be an integer >= 1, got 0" in capsys.readouterr().err
+    assert not (tmp_path / "x").exists()
+
+
 def test_unknown_experiment_writes_nothing(tmp_path, capsys):
     assert main(["reproduce", "fig9", "--out", str(tmp_path / "x")]) == 2
     assert "unknown experiment 'fig9'; known: fig4" in capsys.readouterr().err

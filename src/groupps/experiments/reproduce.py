@@ -147,7 +147,7 @@ def run_experiment(
     Returns the summary rows (see :func:`groupps.experiments.summary.summarise`) with the method's
     label and the profile.
     """
-    runs = specs(exp, seeds=seeds or exp.seeds, iterations=iterations, profile=profile)
+    runs = specs(exp, seeds=exp.seeds if seeds is None else seeds, iterations=iterations, profile=profile)
     metric = make_task(exp.task).metric
     rows = run_sweep(runs, out, backend=backend, checkpoint_every=checkpoint_every, progress=progress)
     summary = summarise(rows, metric, reference=exp.reference)
