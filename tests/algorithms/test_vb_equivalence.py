@@ -1,6 +1,7 @@
-"""The vectorised VB sweep equals the straightforward loop version (vb_reference.py)."""
+"""The vectorised VB sweep equals the straightforward loop version (vb_reference.py), and the compiled
+sweeps of fit_posterior equal the vectorised ones."""
 
-from dataclasses import asdict, fields
+from dataclasses import asdict, fields, replace
 
 import numpy as np
 import pytest
@@ -27,6 +28,33 @@ def test_vectorised_sweeps_equal_the_loop_version(grouping, shared_features):
         q = reference_sweep(data.actions, phi, data.weights, groups, prior, q)
         for name in ARRAYS:
             np.testing.assert_allclose(getattr(post, name), q[name], rtol=1e-9, atol=1e-12, err_msg=name)
+
+
+@pytest.mark.parametrize("grouping", GROUPINGS)
+@pytest.mark.parametrize("shared_features", [True, False])
+@pytest.mark.parametrize("tol", [None, 1e-4])
+def test_compiled_fit_equals_the_numpy_sweeps_and_elbo(grouping, shared_features, tol):
+    data, priors, start = make_problem(GROUPINGS[grouping], seed=5, shared_features=shared_features)
+    fit = vb.fit_posterior(start, data, priors, max_sweeps=12, tol=tol)
+    post, history = start, []
+    for _ in range(12):
+        post = vb.sweep(post, data, priors)
+        history.append(vb.elbo(post, data, priors))
+        if tol is not None and len(history) > 1 and history[-1] - history[-2] <= tol * abs(history[-1]):
+            break
+    assert len(fit.elbo) == len(history) and (tol is None or len(history) < 12)
+    np.testing.assert_allclose(fit.elbo, history, rtol=1e-11)
+    for name in ARRAYS:
+        np.testing.assert_allclose(
+            getattr(fit, name), getattr(post, name), rtol=1e-9, atol=1e-12, err_msg=name
+        )
+
+
+def test_compiled_fit_refuses_a_precision_that_is_not_positive_definite():
+    data, priors, post = make_problem(GROUPINGS["three"])
+    broken = replace(post, alpha_rate=np.full_like(post.alpha_rate, -1e-9))  # E[alpha] << 0: indefinite
+    with pytest.raises(np.linalg.LinAlgError, match="not positive definite"):
+        vb.fit_posterior(broken, data, priors, max_sweeps=2)
 
 
 @pytest.mark.parametrize(("steps", "n_features"), [(25, 11), (3, 5)])

@@ -25,6 +25,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.special import digamma, gammaln
 
+from groupps.algorithms import vb_kernel
 from groupps.features import check_features
 from groupps.grouping import Grouping, as_grouping
 
@@ -188,15 +189,17 @@ class GFAData:
         w = _check_weights(weights, n)
         s = np.einsum("tp,tp->t", phi, phi)
         eigenvalues, eigenvectors = np.linalg.eigh((phi / s[:, None]).T @ phi)
-        virtual = (eigenvectors * np.sqrt(np.clip(eigenvalues, 0.0, None))).T  # (p virtual steps, p)
+        eigenvalues = np.clip(eigenvalues, 0.0, None)
+        virtual = (eigenvectors * np.sqrt(eigenvalues)).T  # (p virtual steps, p)
         return cls._assemble(
-            np.einsum("ndp,jp->njd", k, virtual),
+            virtual @ k.transpose(0, 2, 1),
             np.broadcast_to(virtual, (n, p, p)),
             w,
             grouping,
             step_weight=np.broadcast_to(w[:, None], (n, p)),
             weighted_steps=float(phi.shape[0] * w.sum()),
             log_2pi_s=float(w.sum() * np.sum(np.log(2 * np.pi * s))),
+            gram_eigen=(w.sum() * eigenvalues, eigenvectors),  # the Gram matrix is sum(w) C
         )
 
     @classmethod
@@ -210,12 +213,18 @@ class GFAData:
         step_weight: Array,
         weighted_steps: float,
         log_2pi_s: float,
+        gram_eigen: tuple[Array, Array] | None = None,
     ) -> GFAData:
+        """``gram_eigen``: the feature Gram matrix's eigenvalues and eigenvectors, when known."""
         n, t, d = actions.shape
         flat_features = phi.reshape(n * t, -1)
         flat_step_weight = np.ascontiguousarray(step_weight).reshape(-1)
-        feature_gram = (flat_features * flat_step_weight[:, None]).T @ flat_features
-        eigenvalues, eigenvectors = np.linalg.eigh(feature_gram)
+        if gram_eigen is None:
+            feature_gram = (flat_features * flat_step_weight[:, None]).T @ flat_features
+            eigenvalues, eigenvectors = np.linalg.eigh(feature_gram)
+        else:
+            eigenvalues, eigenvectors = gram_eigen
+            feature_gram = (eigenvectors * eigenvalues) @ eigenvectors.T
         return cls(
             actions=actions,
             features=phi,
@@ -547,28 +556,57 @@ def fit_posterior(
 ) -> GFAPosterior:
     """Sweep until ``max_sweeps`` or until the ELBO rises by at most ``tol * max(1, |ELBO|)``.
 
-    With ``tol=None`` exactly ``max_sweeps`` sweeps run and the ELBO is still recorded.
+    With ``tol=None`` exactly ``max_sweeps`` sweeps run and the ELBO is still recorded. The sweeps
+    are :func:`sweep` followed by :func:`elbo`, run compiled (:mod:`groupps.algorithms.vb_kernel`).
     """
     if max_sweeps < 1:
         raise ValueError(f"max_sweeps must be >= 1, got {max_sweeps}")
     if tol is not None and not tol >= 0:
         raise ValueError(f"tol must be >= 0 or None, got {tol}")
-    history: list[float] = []
-    for _ in range(max_sweeps):
-        for update in UPDATES[:-1]:
-            post = update(post, data, priors)
-        # q(tau)'s statistic b' depends on q(M), q(W), q(Z) only, which the tau update leaves as
-        # they are: the ELBO after the sweep reuses it instead of computing it a second time.
-        squared_residual = expected_squared_residual(post, data)
-        post = update_tau(post, data, priors, squared_residual)
-        history.append(elbo(post, data, priors, squared_residual))
-        if (
-            tol is not None
-            and len(history) > 1
-            and history[-1] - history[-2] <= tol * max(1.0, abs(history[-1]))
-        ):
-            break
-    return replace(post, elbo=tuple(history))
+    sizes = data.grouping.sizes.astype(np.float64)
+    # After the first sweep the Gamma shapes are these constants, so are their digamma and gammaln.
+    shapes = np.stack([priors.a_alpha + sizes / 2.0, priors.a_tau + sizes * data.weighted_steps / 2.0])
+    shape_stats = np.stack([shapes, digamma(shapes), gammaln(shapes)], axis=1)
+    state = {
+        "m_mean": post.m_mean,
+        "m_cov": post.m_cov,
+        "w_mean": post.w_mean,
+        "w_cov": post.w_cov,
+        "z_mean": _flat_z(post),
+        "z_scale": post.z_scale,
+        "alpha_rate": post.alpha_rate,
+        "tau_rate": post.tau_rate,
+    }
+    state = {name: np.array(value, dtype=np.float64, order="C") for name, value in state.items()}
+    history = np.empty(max_sweeps)
+    shared = data.features.strides[0] == 0  # a broadcast view: every rollout has the same features
+    n_sweeps = vb_kernel.sweeps(
+        np.ascontiguousarray(data.flat_actions),
+        np.ascontiguousarray(data.features[0] if shared else data.flat_features),
+        np.ascontiguousarray(data.flat_step_weight),
+        data.grouping.group_of.astype(np.int64),
+        sizes,
+        data.feature_gram,
+        np.ascontiguousarray(data.gram_eigenvectors),
+        data.gram_eigenvalues,
+        data.weighted_steps,
+        data.log_2pi_s,
+        np.ascontiguousarray(priors.m_prior, dtype=np.float64),
+        np.array([priors.sigma2, priors.a_alpha, priors.b_alpha, priors.a_tau, priors.b_tau]),
+        shape_stats,
+        *state.values(),
+        int(max_sweeps),
+        -1.0 if tol is None else float(tol),
+        history,
+    )
+    state["z_mean"] = state["z_mean"].reshape(post.z_mean.shape)
+    return replace(
+        post,
+        **state,
+        alpha_shape=shapes[0],
+        tau_shape=shapes[1],
+        elbo=tuple(float(e) for e in history[:n_sweeps]),
+    )
 
 
 def fit_group_factor_analysis(

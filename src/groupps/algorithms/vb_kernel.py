@@ -1,0 +1,270 @@
+"""The VB sweeps of :func:`groupps.algorithms.vb.fit_posterior`, compiled with numba.
+
+At the paper's size the arrays are tiny (15 rollouts of 11 virtual steps, D = 12, K = 6), and the
+NumPy form of a sweep spends nearly all its time in the overhead of some 500 calls on them. This is
+the same arithmetic as ``vb.update_m``, ``update_w``, ``update_z``, ``update_alpha``,
+``update_tau`` and ``vb.elbo``, in the same order, on flat arrays in one compiled function; the tests
+check it against those NumPy updates (and they against a loop-by-loop reference).
+
+Shapes: R rows (rollouts times steps, flattened), D action dimensions, P features, K latent
+dimensions, G groups. Gamma distributions are (shape, rate).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+LOG_2PI = math.log(2.0 * math.pi)
+
+
+@njit(cache=True)
+def _spd_inverse_logdet(precision: np.ndarray) -> tuple[np.ndarray, float]:
+    """The inverse of a symmetric positive definite (n, n) matrix and the log-determinant of that
+    inverse, by Cholesky factorisation."""
+    n = precision.shape[0]
+    chol = np.zeros((n, n))
+    for i in range(n):
+        for j in range(i + 1):
+            s = precision[i, j]
+            for k in range(j):
+                s -= chol[i, k] * chol[j, k]
+            if i == j:
+                if s <= 0.0:
+                    raise np.linalg.LinAlgError("a precision matrix is not positive definite")
+                chol[i, i] = math.sqrt(s)
+            else:
+                chol[i, j] = s / chol[j, j]
+    chol_inv = np.zeros((n, n))  # lower triangular too
+    logdet = 0.0
+    for i in range(n):
+        chol_inv[i, i] = 1.0 / chol[i, i]
+        logdet -= 2.0 * math.log(chol[i, i])
+        for j in range(i):
+            s = 0.0
+            for k in range(j, i):
+                s -= chol[i, k] * chol_inv[k, j]
+            chol_inv[i, j] = s / chol[i, i]
+    return chol_inv.T @ chol_inv, logdet
+
+
+@njit(cache=True)
+def _gamma_kl(shape, rate, digamma_shape, gammaln_shape, prior_shape, prior_rate, gammaln_prior):
+    """KL( Gamma(shape, rate) || Gamma(prior_shape, prior_rate) ) given digamma and gammaln of the
+    shapes (they are constant over the sweeps)."""
+    return (
+        (shape - prior_shape) * digamma_shape
+        - gammaln_shape
+        + gammaln_prior
+        + prior_shape * (math.log(rate) - math.log(prior_rate))
+        + shape * (prior_rate - rate) / rate
+    )
+
+
+@njit(cache=True)
+def sweeps(
+    actions,
+    basis,
+    step_weight,
+    group_of,
+    sizes,
+    gram,
+    gram_vectors,
+    gram_values,
+    weighted_steps,
+    log_2pi_s,
+    m_prior,
+    hyper,
+    shape_stats,
+    m_mean,
+    m_cov,
+    w_mean,
+    w_cov,
+    z_mean,
+    z_scale,
+    alpha_rate,
+    tau_rate,
+    max_sweeps,
+    tol,
+    elbo_out,
+):
+    """Run VB sweeps in place on the posterior's arrays; return how many ran.
+
+    Parameters
+    ----------
+    actions : (R, D), step_weight : (R,): the data's flat arrays
+    basis : (B, P) with B dividing R: row r's features are ``basis[r % B]``; either all R rows, or
+        one rollout's when every rollout has the same features (then sums over rows that only
+        involve the features are done B rows at a time)
+    group_of : (D,) int, sizes : (G,) float
+    gram : (P, P) feature Gram matrix, gram_vectors : (P, P), gram_values : (P,) its eigenpairs
+    weighted_steps, log_2pi_s : the data's scalars
+    m_prior : (D, P); hyper : (5,) sigma2, a_alpha, b_alpha, a_tau, b_tau
+    shape_stats : (2, 3, G): for alpha (row 0) and tau (row 1) the posterior shapes (fixed by the
+        data and priors), their digamma and their gammaln
+    m_mean (D, P), m_cov (G, P, P), w_mean (D, K), w_cov (G, K, K), z_mean (R, K), z_scale (K, K),
+    alpha_rate (G, K), tau_rate (G,): the posterior, updated in place
+    max_sweeps : int; tol : relative ELBO rise to stop at, negative for never
+    elbo_out : (max_sweeps,) receives the ELBO after each sweep
+    """
+    n_rows, d = actions.shape
+    n_basis, p = basis.shape
+    k = w_mean.shape[1]
+    g = sizes.shape[0]
+    sigma2, a_alpha, b_alpha, a_tau, b_tau = hyper[0], hyper[1], hyper[2], hyper[3], hyper[4]
+    alpha_shape, tau_shape = shape_stats[0, 0], shape_stats[1, 0]
+    gammaln_a_alpha, gammaln_a_tau = math.lgamma(a_alpha), math.lgamma(a_tau)
+    spectrum = np.empty((g, p))
+    w_logdet = np.empty(g)
+    residual = np.empty((n_rows, d))  # a - E[M] phi
+    misfit = np.empty((n_rows, d))  # a - E[M] phi - E[W] E[z]
+    summed = np.empty((n_basis, d))
+    moment = np.empty((d, k))
+    per_dim = np.empty(d)
+    tau_dim = np.empty(d)
+    predicted = basis @ m_mean.T  # E[M] phi for the basis rows, (B, D)
+    for r in range(n_rows):
+        for j in range(d):
+            total = actions[r, j] - predicted[r % n_basis, j]
+            for a in range(k):
+                total -= w_mean[j, a] * z_mean[r, a]
+            misfit[r, j] = total
+    # sum_r w_r E[z_r z_r^T]: q(W) needs it for the current q(z), and so does b' after the new one.
+    latent_gram = weighted_steps * z_scale
+    for r in range(n_rows):
+        for a in range(k):
+            for b in range(k):
+                latent_gram[a, b] += step_weight[r] * z_mean[r, a] * z_mean[r, b]
+    for sweep in range(max_sweeps):
+        tau = tau_shape / tau_rate
+        for j in range(d):
+            tau_dim[j] = tau[group_of[j]]
+        # q(M): one eigenbasis of the feature Gram matrix serves every group's covariance; the
+        # moment sum_r w_r (a_r - E[W] E[z_r]) phi_r^T sums rows of equal features first.
+        for m in range(g):
+            for i in range(p):
+                spectrum[m, i] = 1.0 / (1.0 / sigma2 + tau[m] * gram_values[i])
+            m_cov[m] = (gram_vectors * spectrum[m]) @ gram_vectors.T
+        summed[:] = 0.0
+        for r in range(n_rows):
+            for j in range(d):
+                summed[r % n_basis, j] += step_weight[r] * (misfit[r, j] + predicted[r % n_basis, j])
+        rhs = m_prior / sigma2 + (summed.T @ basis) * tau_dim[:, None]
+        rotated = rhs @ gram_vectors
+        for j in range(d):
+            for i in range(p):
+                rotated[j, i] *= spectrum[group_of[j], i]
+        m_mean[:] = rotated @ gram_vectors.T
+        predicted = basis @ m_mean.T
+        # q(W): one K x K covariance per group.
+        for m in range(g):
+            precision = tau[m] * latent_gram
+            for i in range(k):
+                precision[i, i] += alpha_shape[m] / alpha_rate[m, i]
+            cov, logdet = _spd_inverse_logdet(precision)
+            w_cov[m] = cov
+            w_logdet[m] = logdet
+        moment[:] = 0.0
+        for r in range(n_rows):
+            for j in range(d):
+                value = actions[r, j] - predicted[r % n_basis, j]
+                residual[r, j] = value
+                value *= step_weight[r]
+                for a in range(k):
+                    moment[j, a] += value * z_mean[r, a]
+        outer = np.zeros((g, k, k))  # E[W^(m)]^T E[W^(m)]
+        for j in range(d):
+            m = group_of[j]
+            for a in range(k):
+                total = 0.0
+                for b in range(k):
+                    total += w_cov[m, a, b] * moment[j, b]
+                w_mean[j, a] = tau[m] * total
+            for a in range(k):
+                for b in range(k):
+                    outer[m, a, b] += w_mean[j, a] * w_mean[j, b]
+        # q(z): one K x K scale for every z.
+        precision = np.eye(k)
+        for m in range(g):
+            precision += tau[m] * (outer[m] + sizes[m] * w_cov[m])
+        scale, z_logdet = _spd_inverse_logdet(precision)
+        z_scale[:] = scale
+        projection = (w_mean * tau_dim[:, None]) @ z_scale  # (D, K)
+        for r in range(n_rows):
+            for a in range(k):
+                total = 0.0
+                for j in range(d):
+                    total += residual[r, j] * projection[j, a]
+                z_mean[r, a] = total
+        # q(alpha)
+        w_sq = np.zeros((g, k))
+        for m in range(g):
+            for i in range(k):
+                w_sq[m, i] = outer[m, i, i] + sizes[m] * w_cov[m, i, i]
+                alpha_rate[m, i] = b_alpha + w_sq[m, i] / 2.0
+        # q(tau), from b' as vb.expected_squared_residual regroups it.
+        per_dim[:] = 0.0
+        latent_gram = weighted_steps * z_scale
+        for r in range(n_rows):
+            for j in range(d):
+                total = residual[r, j]
+                for a in range(k):
+                    total -= w_mean[j, a] * z_mean[r, a]
+                misfit[r, j] = total
+                per_dim[j] += step_weight[r] * total * total
+            for a in range(k):
+                for b in range(k):
+                    latent_gram[a, b] += step_weight[r] * z_mean[r, a] * z_mean[r, b]
+        squared_residual = np.zeros(g)
+        for j in range(d):
+            squared_residual[group_of[j]] += per_dim[j]
+        for m in range(g):
+            squared_residual[m] += weighted_steps * np.sum(outer[m] * z_scale)
+            squared_residual[m] += sizes[m] * (np.sum(w_cov[m] * latent_gram) + np.sum(m_cov[m] * gram))
+            tau_rate[m] = b_tau + squared_residual[m] / 2.0
+        # The ELBO (vb.elbo, term by term).
+        elbo = 0.0
+        for m in range(g):
+            tau_mean = tau_shape[m] / tau_rate[m]
+            log_tau = shape_stats[1, 1, m] - math.log(tau_rate[m])
+            elbo += (
+                -sizes[m] / 2.0 * log_2pi_s
+                + sizes[m] / 2.0 * weighted_steps * log_tau
+                - tau_mean / 2.0 * squared_residual[m]
+            )
+        z_sq = 0.0
+        for r in range(n_rows):
+            for a in range(k):
+                z_sq += step_weight[r] * z_mean[r, a] ** 2
+        elbo += weighted_steps * (k / 2.0 - np.trace(z_scale) / 2.0 + z_logdet / 2.0) - z_sq / 2.0
+        m_kl = np.sum((m_mean - m_prior) ** 2) / (2.0 * sigma2)
+        for m in range(g):
+            m_kl += (
+                0.5
+                * sizes[m]
+                * (np.sum(spectrum[m]) / sigma2 - p + p * math.log(sigma2) - np.sum(np.log(spectrum[m])))
+            )
+        elbo -= m_kl
+        for m in range(g):
+            digamma_alpha, gammaln_alpha = shape_stats[0, 1, m], shape_stats[0, 2, m]
+            for i in range(k):
+                alpha_mean = alpha_shape[m] / alpha_rate[m, i]
+                elbo += (
+                    sizes[m] / 2.0 * (digamma_alpha - math.log(alpha_rate[m, i]))
+                    - 0.5 * alpha_mean * w_sq[m, i]
+                    - _gamma_kl(
+                        alpha_shape[m], alpha_rate[m, i], digamma_alpha, gammaln_alpha,
+                        a_alpha, b_alpha, gammaln_a_alpha,
+                    )
+                )  # fmt: skip
+            elbo += sizes[m] * (-k / 2.0 * LOG_2PI + k / 2.0 * (LOG_2PI + 1.0) + w_logdet[m] / 2.0)
+            digamma_tau, gammaln_tau = shape_stats[1, 1, m], shape_stats[1, 2, m]
+            elbo -= _gamma_kl(
+                tau_shape[m], tau_rate[m], digamma_tau, gammaln_tau, a_tau, b_tau, gammaln_a_tau
+            )
+        elbo_out[sweep] = elbo
+        if tol >= 0.0 and sweep > 0 and elbo - elbo_out[sweep - 1] <= tol * max(1.0, abs(elbo)):
+            return sweep + 1
+    return max_sweeps
