@@ -8,7 +8,7 @@ pytest.importorskip("gymnasium")
 
 from groupps.cli import main
 from groupps.experiments.store import read_csv
-from groupps.tasks.humanoid import MAX_RETURN, HumanoidLegLift, leg_lift_return
+from groupps.tasks.humanoid import HOLD_POINTS, MAX_RETURN, N_POINTS, HumanoidLegLift, leg_lift_return
 
 
 @pytest.fixture(scope="module")
@@ -28,14 +28,16 @@ def test_model_loads_with_the_five_groups(task):
     ]
 
 
-def test_zero_policy_keeps_the_robot_up_for_the_first_steps(task):
-    heads, _, rights = task.heights(np.zeros((1, 17, 8)))
-    assert np.all(heads[0, :5] > task.standing[0] - 0.2)  # the first half second
-    assert heads[0, 0] == pytest.approx(task.standing[0]) and rights[0, 0] == pytest.approx(task.standing[2])
+def test_zero_policy_stands_through_the_motion_and_the_hold(task):
+    heads, lefts, rights = task.heights(np.zeros((1, 17, 8)))
+    assert heads.shape == (1, N_POINTS + HOLD_POINTS)
+    assert np.all(np.abs(heads - task.standing[0]) < 0.02)  # the ball-footed original falls in 1.5 s
+    assert np.all(np.abs(lefts - task.standing[1]) < 0.01)
+    assert np.all(np.abs(rights - task.standing[2]) < 0.01)
 
 
 def heights(head, left, right):
-    return tuple(np.full((1, 15), v) for v in (head, left, right))
+    return tuple(np.full((1, N_POINTS + HOLD_POINTS), v) for v in (head, left, right))
 
 
 def test_a_raised_left_foot_beats_standing_and_falling_or_jumping_do_not_pay():
@@ -58,7 +60,7 @@ def test_simulated_returns_match_the_formula_and_parallel_rollouts_the_serial_on
 
 def test_rendering_writes_a_non_blank_frame(task):
     frames = task.frames(np.zeros((17, 8)), height=120, width=160)
-    assert len(frames) == 15 and frames[0].shape == (120, 160, 3)
+    assert len(frames) == N_POINTS + HOLD_POINTS and frames[0].shape == (120, 160, 3)
     assert frames[0].std() > 10  # not a blank image
 
 

@@ -14,7 +14,7 @@ from groupps.tasks import make_task
 
 def illustrate(out: Path, rows: Sequence[Mapping[str, Any]]) -> list[Path]:
     """Render the final mean policy of the GrouPS five-group run with the lowest final regret:
-    ``pose.png`` (its last control point, like the paper's Fig. 7) and ``motion.gif``."""
+    ``pose.png`` (the end of the hold, like the paper's Fig. 7) and ``motion.gif``."""
     from PIL import Image
 
     last = max(int(r["iteration"]) for r in rows)

@@ -4,25 +4,33 @@ The model is the humanoid of gymnasium's MuJoCo environments (``Humanoid-v5``: 1
 abdomen 3, per leg hip 3 and knee, per arm shoulder 2 and elbow). The paper's NAO in V-REP is not
 available here. Needs the ``mujoco`` extra: ``pip install "groupps[mujoco]"``.
 
+The model is changed in two ways, both because the original cannot stand still under any fixed
+joint targets (measured: holding its initial pose, it falls within 1.5 s): its ball feet are made
+flat 22 x 10 cm boxes (the NAO has flat feet; the humanoid has no ankles, so on balls it can only
+balance by constant feedback), and it starts with its soles on the ground instead of 11 cm above it.
+
 Control: a controller K (17, p) gives at each of the T = 15 control points (every 0.1 s, 1.5 s in
 all) joint-position targets ``q0 + K phi_t`` around the standing pose ``q0``, linearly interpolated in
-between and clipped to the joint ranges. The targets are tracked by PD servos: the model's motors are
-turned into MuJoCo position actuators (torque = kp (target - q) - kv dq/dt) with kp = 5 gear and
-kv = 0.5 gear per joint (gear: the motor's gear in the model) and the motors' original torque limits
-(0.4 gear).
+between and clipped to the joint ranges; the last targets are then held for 1 s more (10 points), so
+that a pose which only falls after the motion is seen to fall. The targets are tracked by PD servos:
+the model's motors are turned into MuJoCo position actuators (torque = kp (target - q) - kv dq/dt)
+with kp = 5 gear and kv = 0.5 gear per joint (gear: the motor's gear in the model) and the motors'
+original torque limits (0.4 gear), integrated with MuJoCo's ``implicitfast`` (under the model's RK4
+these servos chatter: the explicit damping is unstable at the 3 ms step and the torques sit at their
+limits 85% of the time).
 
 Reward, from the head's height h_t (the torso's ``head`` geom), the left foot's height f_t and the
-right (standing) foot's height g_t at the control points, relative to their standing values h0, f0
-and g0 (measured at the first control point of the zero policy, when the model has settled)::
+right (standing) foot's height g_t at the 25 points of the motion and the hold, relative to their
+standing values h0, f0 and g0 (measured at the first point of the zero policy)::
 
-    R = 1/T sum_t exp(-5 |h_t - h0|) exp(-5 max(0, g_t - g0)) (1 + 10 min(max(0, f_t - f0), 0.4))
+    R = 1/25 sum_t exp(-5 |h_t - h0|) exp(-5 max(0, g_t - g0)) (1 + 10 min(max(0, f_t - f0), 0.4))
 
 so R is in (0, 5]: 1 for standing still, 5 for standing on the right foot with the left foot 0.4 m
 up, and about exp(-5) per step once the head has moved by a metre. The head is held to its height
 both ways and the right foot to the ground because a first version, which only penalised a lower
 head, was gamed: rolling onto the back or jumping also lifts the left foot. The reported metric is
 ``regret = 5 - R`` of the noise-free policy (lower is better), with the lowest head height and the
-highest lifts of both feet over the motion.
+highest lifts of both feet over the motion and the hold.
 """
 
 from __future__ import annotations
@@ -43,9 +51,13 @@ Array = NDArray[np.float64]
 os.environ.setdefault("MUJOCO_GL", "egl")  # read by mujoco when it is imported: headless rendering
 
 N_POINTS = 15
+HOLD_POINTS = 10  # the last targets are held this many more points (1 s) to see whether the pose stands
 POINT_SECONDS = 0.1
 SUBSTEPS = 5  # physics steps between target updates: 0.015 s at the model's 0.003 s
 MAX_RETURN = 5.0
+KP_PER_GEAR, KV_PER_GEAR = 5.0, 0.5
+FOOT_HALF_SIZE = (0.11, 0.05, 0.025)  # m: a 22 x 10 cm sole, like a small human foot
+FOOT_FORWARD = 0.03  # m: the sole's centre ahead of the shin, heel behind it
 GROUPS = {
     "torso": ("abdomen_y", "abdomen_z", "abdomen_x"),
     "left_arm": ("left_shoulder1", "left_shoulder2", "left_elbow"),
@@ -69,9 +81,28 @@ def model_path() -> Path:
     return Path(gymnasium.__file__).parent / "envs" / "mujoco" / "assets" / "humanoid.xml"
 
 
+def _flat_footed_spec(mujoco):
+    """The gymnasium model with box feet and the soles on the ground at reset."""
+    spec = mujoco.MjSpec.from_file(str(model_path()))
+    half_height = FOOT_HALF_SIZE[2]
+    for side in ("left", "right"):
+        foot = spec.geom(f"{side}_foot")
+        sole = foot.pos[2] - foot.size[0]  # the sphere's lowest point, in the foot's frame
+        foot.type = mujoco.mjtGeom.mjGEOM_BOX
+        foot.size = np.array(FOOT_HALF_SIZE)
+        foot.pos = np.array([FOOT_FORWARD, 0.0, sole + half_height])
+    # The model starts with its soles this high in the air and would drop onto them at reset.
+    model = spec.compile()
+    data = mujoco.MjData(model)
+    mujoco.mj_forward(model, data)
+    soles = [data.geom_xpos[model.geom(f"{side}_foot").id, 2] - half_height for side in ("left", "right")]
+    spec.body("torso").pos[2] -= min(soles)
+    return spec
+
+
 @lru_cache(maxsize=1)
 def _simulator():
-    """The model with PD servos, its data, and the indices used (one per process)."""
+    """The model with flat feet and PD servos, its data, and the indices used (one per process)."""
     try:
         import mujoco
     except ImportError:
@@ -79,10 +110,13 @@ def _simulator():
             'the humanoid task needs MuJoCo and gymnasium: pip install "groupps[mujoco]"'
         ) from None
 
-    model = mujoco.MjModel.from_xml_path(str(model_path()))
+    model = _flat_footed_spec(mujoco).compile()
+    # Servo damping this stiff is unstable under the model's explicit RK4 at its 3 ms step (the
+    # torques chatter between their limits); implicitfast integrates the actuators' damping implicitly.
+    model.opt.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
     gear = model.actuator_gear[:, 0].copy()
     joints = model.actuator_trnid[:, 0]
-    kp, kv = 5.0 * gear, 0.5 * gear
+    kp, kv = KP_PER_GEAR * gear, KV_PER_GEAR * gear
     model.actuator_gear[:, 0] = 1.0
     model.actuator_gainprm[:, 0] = kp
     model.actuator_biastype[:] = mujoco.mjtBias.mjBIAS_AFFINE
@@ -101,13 +135,13 @@ def _simulator():
 
 
 def _simulate(controllers: Array, features: Array, render: tuple[int, int] | None = None):
-    """Heights at the control points of the head, the left foot and the right foot, shapes (H, T)
-    each; with ``render`` (height, width), also one RGB frame per control point of the first
-    controller."""
+    """Heights of the head, the left foot and the right foot at the points of the motion and the hold,
+    shapes (H, T + HOLD_POINTS) each; with ``render`` (height, width), also one RGB frame per point
+    of the first controller."""
     mujoco, model, data, _, head, (foot, right), qadr = _simulator()
     steps_per_point = round(POINT_SECONDS / (model.opt.timestep * SUBSTEPS))
     low, high = model.actuator_ctrlrange[:, 0], model.actuator_ctrlrange[:, 1]
-    heads = np.empty((controllers.shape[0], N_POINTS))
+    heads = np.empty((controllers.shape[0], N_POINTS + HOLD_POINTS))
     feet, rights = np.empty_like(heads), np.empty_like(heads)
     frames = []
     renderer = mujoco.Renderer(model, *render) if render else None
@@ -116,11 +150,12 @@ def _simulate(controllers: Array, features: Array, render: tuple[int, int] | Non
         q0 = data.qpos[qadr].copy()
         targets = np.clip(q0 + features @ controller.T, low, high)  # (T, 17)
         previous = q0
-        for t in range(N_POINTS):
+        for t in range(N_POINTS + HOLD_POINTS):
+            target = targets[min(t, N_POINTS - 1)]
             for s in range(1, steps_per_point + 1):
-                data.ctrl[:] = previous + (targets[t] - previous) * s / steps_per_point
+                data.ctrl[:] = previous + (target - previous) * s / steps_per_point
                 mujoco.mj_step(model, data, nstep=SUBSTEPS)
-            previous = targets[t]
+            previous = target
             heads[h, t] = data.geom_xpos[head, 2]
             feet[h, t] = data.xpos[foot, 2]
             rights[h, t] = data.xpos[right, 2]
@@ -140,7 +175,7 @@ def _standing_heights(features: Array) -> Array:
 
 def leg_lift_return(heights: tuple[Array, Array, Array], standing: Array) -> Array:
     """The reward of the module's documentation from the heights of the head, the left foot and the
-    right foot, (H, T) each, and their standing values (3,); shape (H,)."""
+    right foot, (H, T + HOLD_POINTS) each, and their standing values (3,); shape (H,)."""
     heads, feet, rights = heights
     head0, foot0, right0 = standing
     upright = np.exp(-5.0 * np.abs(heads - head0)) * np.exp(-5.0 * np.maximum(0.0, rights - right0))
@@ -184,7 +219,7 @@ class HumanoidLegLift:
         """Head, left-foot and right-foot heights of the settled standing pose, (3,)."""
 
     def heights(self, controllers: Array) -> tuple[Array, Array, Array]:
-        """Head, left-foot and right-foot heights at the control points, shapes (H, T)."""
+        """Head, left-foot and right-foot heights over the motion and the hold, (H, T + HOLD_POINTS)."""
         k = np.asarray(controllers, dtype=np.float64)
         if k.ndim != 3 or k.shape[1:] != (self.action_dim, self.features.shape[1]):
             raise ValueError(
@@ -214,6 +249,7 @@ class HumanoidLegLift:
         }
 
     def frames(self, controller: Array, height: int = 360, width: int = 480) -> list[NDArray[np.uint8]]:
-        """RGB frames (offscreen, ``MUJOCO_GL=egl`` by default) of the controller at every control point."""
+        """RGB frames (offscreen, ``MUJOCO_GL=egl`` by default) of the controller at every point of
+        the motion and the hold."""
         _, frames = _simulate(np.asarray(controller, dtype=np.float64)[None], self.features, (height, width))
         return frames
