@@ -586,7 +586,6 @@ def fit_posterior(
         np.ascontiguousarray(data.flat_step_weight),
         data.grouping.group_of.astype(np.int64),
         sizes,
-        data.feature_gram,
         np.ascontiguousarray(data.gram_eigenvectors),
         data.gram_eigenvalues,
         data.weighted_steps,

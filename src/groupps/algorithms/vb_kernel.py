@@ -70,7 +70,6 @@ def sweeps(
     step_weight,
     group_of,
     sizes,
-    gram,
     gram_vectors,
     gram_values,
     weighted_steps,
@@ -99,7 +98,7 @@ def sweeps(
         one rollout's when every rollout has the same features (then sums over rows that only
         involve the features are done B rows at a time)
     group_of : (D,) int, sizes : (G,) float
-    gram : (P, P) feature Gram matrix, gram_vectors : (P, P), gram_values : (P,) its eigenpairs
+    gram_vectors : (P, P), gram_values : (P,): eigenpairs of the feature Gram matrix
     weighted_steps, log_2pi_s : the data's scalars
     m_prior : (D, P); hyper : (5,) sigma2, a_alpha, b_alpha, a_tau, b_tau
     shape_stats : (2, 3, G): for alpha (row 0) and tau (row 1) the posterior shapes (fixed by the
@@ -121,22 +120,17 @@ def sweeps(
     residual = np.empty((n_rows, d))  # a - E[M] phi
     misfit = np.empty((n_rows, d))  # a - E[M] phi - E[W] E[z]
     summed = np.empty((n_basis, d))
-    moment = np.empty((d, k))
+    weighted = np.empty((n_rows, d))  # step_weight * residual
     per_dim = np.empty(d)
     tau_dim = np.empty(d)
     predicted = basis @ m_mean.T  # E[M] phi for the basis rows, (B, D)
+    misfit[:] = actions - z_mean @ w_mean.T
     for r in range(n_rows):
+        row = r % n_basis
         for j in range(d):
-            total = actions[r, j] - predicted[r % n_basis, j]
-            for a in range(k):
-                total -= w_mean[j, a] * z_mean[r, a]
-            misfit[r, j] = total
+            misfit[r, j] -= predicted[row, j]
     # sum_r w_r E[z_r z_r^T]: q(W) needs it for the current q(z), and so does b' after the new one.
-    latent_gram = weighted_steps * z_scale
-    for r in range(n_rows):
-        for a in range(k):
-            for b in range(k):
-                latent_gram[a, b] += step_weight[r] * z_mean[r, a] * z_mean[r, b]
+    latent_gram = (z_mean * step_weight[:, None]).T @ z_mean + weighted_steps * z_scale
     for sweep in range(max_sweeps):
         tau = tau_shape / tau_rate
         for j in range(d):
@@ -146,11 +140,11 @@ def sweeps(
         for m in range(g):
             for i in range(p):
                 spectrum[m, i] = 1.0 / (1.0 / sigma2 + tau[m] * gram_values[i])
-            m_cov[m] = (gram_vectors * spectrum[m]) @ gram_vectors.T
         summed[:] = 0.0
         for r in range(n_rows):
+            row = r % n_basis
             for j in range(d):
-                summed[r % n_basis, j] += step_weight[r] * (misfit[r, j] + predicted[r % n_basis, j])
+                summed[row, j] += step_weight[r] * (misfit[r, j] + predicted[row, j])
         rhs = m_prior / sigma2 + (summed.T @ basis) * tau_dim[:, None]
         rotated = rhs @ gram_vectors
         for j in range(d):
@@ -166,14 +160,12 @@ def sweeps(
             cov, logdet = _spd_inverse_logdet(precision)
             w_cov[m] = cov
             w_logdet[m] = logdet
-        moment[:] = 0.0
         for r in range(n_rows):
+            row = r % n_basis
             for j in range(d):
-                value = actions[r, j] - predicted[r % n_basis, j]
-                residual[r, j] = value
-                value *= step_weight[r]
-                for a in range(k):
-                    moment[j, a] += value * z_mean[r, a]
+                residual[r, j] = actions[r, j] - predicted[row, j]
+                weighted[r, j] = step_weight[r] * residual[r, j]
+        moment = weighted.T @ z_mean
         outer = np.zeros((g, k, k))  # E[W^(m)]^T E[W^(m)]
         for j in range(d):
             m = group_of[j]
@@ -192,12 +184,7 @@ def sweeps(
         scale, z_logdet = _spd_inverse_logdet(precision)
         z_scale[:] = scale
         projection = (w_mean * tau_dim[:, None]) @ z_scale  # (D, K)
-        for r in range(n_rows):
-            for a in range(k):
-                total = 0.0
-                for j in range(d):
-                    total += residual[r, j] * projection[j, a]
-                z_mean[r, a] = total
+        z_mean[:] = residual @ projection
         # q(alpha)
         w_sq = np.zeros((g, k))
         for m in range(g):
@@ -205,24 +192,19 @@ def sweeps(
                 w_sq[m, i] = outer[m, i, i] + sizes[m] * w_cov[m, i, i]
                 alpha_rate[m, i] = b_alpha + w_sq[m, i] / 2.0
         # q(tau), from b' as vb.expected_squared_residual regroups it.
+        misfit[:] = residual - z_mean @ w_mean.T
         per_dim[:] = 0.0
-        latent_gram = weighted_steps * z_scale
         for r in range(n_rows):
             for j in range(d):
-                total = residual[r, j]
-                for a in range(k):
-                    total -= w_mean[j, a] * z_mean[r, a]
-                misfit[r, j] = total
-                per_dim[j] += step_weight[r] * total * total
-            for a in range(k):
-                for b in range(k):
-                    latent_gram[a, b] += step_weight[r] * z_mean[r, a] * z_mean[r, b]
+                per_dim[j] += step_weight[r] * misfit[r, j] ** 2
+        latent_gram = (z_mean * step_weight[:, None]).T @ z_mean + weighted_steps * z_scale
         squared_residual = np.zeros(g)
         for j in range(d):
             squared_residual[group_of[j]] += per_dim[j]
         for m in range(g):
             squared_residual[m] += weighted_steps * np.sum(outer[m] * z_scale)
-            squared_residual[m] += sizes[m] * (np.sum(w_cov[m] * latent_gram) + np.sum(m_cov[m] * gram))
+            # tr(Sigma^M_m C) = sum_i spectrum_mi lambda_i in the shared eigenbasis
+            squared_residual[m] += sizes[m] * (np.sum(w_cov[m] * latent_gram) + spectrum[m] @ gram_values)
             tau_rate[m] = b_tau + squared_residual[m] / 2.0
         # The ELBO (vb.elbo, term by term).
         elbo = 0.0
@@ -266,5 +248,7 @@ def sweeps(
             )
         elbo_out[sweep] = elbo
         if tol >= 0.0 and sweep > 0 and elbo - elbo_out[sweep - 1] <= tol * max(1.0, abs(elbo)):
-            return sweep + 1
-    return max_sweeps
+            break
+    for m in range(g):  # q(M)'s covariances, needed by no update: only once, at the end
+        m_cov[m] = (gram_vectors * spectrum[m]) @ gram_vectors.T
+    return sweep + 1
