@@ -12,6 +12,8 @@ b. the update's time and peak memory (tracemalloc) as D, T and the number of rol
 c. the wall time of ``groupps reproduce fig4`` at its default size on 2 workers.
 
 Times are medians over ``--repeat`` runs; this machine is shared, so compare ratios, not seconds.
+Parts a and b run with one BLAS thread, as every run of ``groupps run`` and ``reproduce`` does
+(``groupps.experiments.backends.one_blas_thread``), pycma's tell included.
 """
 
 from __future__ import annotations
@@ -29,7 +31,7 @@ import cma
 import numpy as np
 
 from groupps.algorithms import vb
-from groupps.experiments.backends import ProcessBackend
+from groupps.experiments.backends import ProcessBackend, one_blas_thread
 from groupps.experiments.reproduce import reproduce
 from groupps.features import gaussian_time_features
 from groupps.grouping import Grouping
@@ -109,31 +111,25 @@ def cma_tell(dim: int = 132, popsize: int = 30) -> tuple[Callable[[], None], Cal
     return tell, ask
 
 
-def main() -> None:
-    parser = argparse.ArgumentParser(
-        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
-    )
-    parser.add_argument("--repeat", type=int, default=7)
-    parser.add_argument("--skip-fig4", action="store_true")
-    args = parser.parse_args()
-    results: dict[str, object] = {
-        "machine": {"python": platform.python_version(), "numpy": np.__version__, "cma": cma.__version__},
-    }
+def measure_updates(repeat: int) -> dict[str, object]:
+    """Parts a and b: the update at the paper's size against pycma's tell, and its growth."""
     paper = update_problem()
-    t_steps = median_time(groups_update(paper, None, per_step=True), args.repeat)
-    t20 = median_time(groups_update(paper, None), args.repeat)
-    tstop = median_time(groups_update(paper, 1e-6), args.repeat)
+    t_steps = median_time(groups_update(paper, None, per_step=True), repeat)
+    t20 = median_time(groups_update(paper, None), repeat)
+    tstop = median_time(groups_update(paper, 1e-6), repeat)
     tell, ask = cma_tell()
-    tcma = median_time(tell, args.repeat * 5, setup=ask)
+    tcma = median_time(tell, repeat * 5, setup=ask)
     sweeps = len(groups_update(paper, 1e-6)().elbo)
-    results["paper_size"] = {
-        "groups_20_sweeps_s": t20,
-        "groups_20_sweeps_per_step_data_s": t_steps,
-        "groups_convergence_stop_s": tstop,
-        "convergence_stop_sweeps": sweeps,
-        "pycma_tell_s": tcma,
-        "ratio_20_sweeps": t20 / tcma,
-        "ratio_convergence_stop": tstop / tcma,
+    results: dict[str, object] = {
+        "paper_size": {
+            "groups_20_sweeps_s": t20,
+            "groups_20_sweeps_per_step_data_s": t_steps,
+            "groups_convergence_stop_s": tstop,
+            "convergence_stop_sweeps": sweeps,
+            "pycma_tell_s": tcma,
+            "ratio_20_sweeps": t20 / tcma,
+            "ratio_convergence_stop": tstop / tcma,
+        }
     }
     print(
         f"a. GrouPS update on the actions at every step (state features), 20 sweeps: {t_steps * 1e3:.2f} ms"
@@ -152,7 +148,7 @@ def main() -> None:
         for size in sizes:
             problem = update_problem(**{name: size})
             update = groups_update(problem, None)  # (the actions themselves are not part of the data)
-            seconds = median_time(update, max(2, args.repeat // 2))
+            seconds = median_time(update, max(2, repeat // 2))
             memory = peak_memory(update)
             controllers, phi = problem[:2]
             data_bytes = 8 * controllers.shape[0] * phi.shape[0] * controllers.shape[1]  # the kept actions
@@ -173,6 +169,21 @@ def main() -> None:
                 f"actions {data_bytes / 2**20:.2f} MiB"
             )
     results["scaling"] = scaling
+    return results
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
+    parser.add_argument("--repeat", type=int, default=7)
+    parser.add_argument("--skip-fig4", action="store_true")
+    args = parser.parse_args()
+    results: dict[str, object] = {
+        "machine": {"python": platform.python_version(), "numpy": np.__version__, "cma": cma.__version__},
+    }
+    with one_blas_thread():
+        results.update(measure_updates(args.repeat))
     if not args.skip_fig4:
         with tempfile.TemporaryDirectory() as out:
             start = time.perf_counter()

@@ -21,9 +21,9 @@ LOG_2PI = math.log(2.0 * math.pi)
 
 
 @njit(cache=True)
-def _spd_inverse_logdet(precision: np.ndarray) -> tuple[np.ndarray, float]:
-    """The inverse of a symmetric positive definite (n, n) matrix and the log-determinant of that
-    inverse, by Cholesky factorisation."""
+def _spd_inverse_logdet(precision: np.ndarray, out: np.ndarray) -> float:
+    """Write the inverse of a symmetric positive definite (n, n) matrix into ``out`` (n, n) and
+    return its log-determinant, by Cholesky factorisation (loops: n is the latent dimension)."""
     n = precision.shape[0]
     chol = np.zeros((n, n))
     for i in range(n):
@@ -47,7 +47,24 @@ def _spd_inverse_logdet(precision: np.ndarray) -> tuple[np.ndarray, float]:
             for k in range(j, i):
                 s -= chol[i, k] * chol_inv[k, j]
             chol_inv[i, j] = s / chol[i, i]
-    return chol_inv.T @ chol_inv, logdet
+    for i in range(n):  # out = chol_inv^T chol_inv
+        for j in range(i + 1):
+            s = 0.0
+            for k in range(i, n):
+                s += chol_inv[k, i] * chol_inv[k, j]
+            out[i, j] = s
+            out[j, i] = s
+    return logdet
+
+
+@njit(cache=True)
+def _frobenius(a: np.ndarray, b: np.ndarray) -> float:
+    """sum_ij a_ij b_ij of two (n, n) matrices."""
+    total = 0.0
+    for i in range(a.shape[0]):
+        for j in range(a.shape[1]):
+            total += a[i, j] * b[i, j]
+    return total
 
 
 @njit(cache=True)
@@ -115,20 +132,22 @@ def sweeps(
     sigma2, a_alpha, b_alpha, a_tau, b_tau = hyper[0], hyper[1], hyper[2], hyper[3], hyper[4]
     alpha_shape, tau_shape = shape_stats[0, 0], shape_stats[1, 0]
     gammaln_a_alpha, gammaln_a_tau = math.lgamma(a_alpha), math.lgamma(a_tau)
-    spectrum = np.empty((g, p))
+    spectrum = np.empty((g, p))  # eigenvalues of q(M)'s covariances in the Gram matrix's eigenbasis
+    spectrum_sums, spectrum_logs, spectrum_gram = np.empty(g), np.empty(g), np.empty(g)
+    w_precision = np.empty((k, k))
     w_logdet = np.empty(g)
     residual = np.empty((n_rows, d))  # a - E[M] phi
-    misfit = np.empty((n_rows, d))  # a - E[M] phi - E[W] E[z]
     summed = np.empty((n_basis, d))
-    weighted = np.empty((n_rows, d))  # step_weight * residual
     per_dim = np.empty(d)
     tau_dim = np.empty(d)
     predicted = basis @ m_mean.T  # E[M] phi for the basis rows, (B, D)
-    misfit[:] = actions - z_mean @ w_mean.T
+    # sum_r w_r (a_r - E[W] E[z_r]), by feature row: q(M)'s moment before the features
+    latent_part = z_mean @ w_mean.T
+    summed[:] = 0.0
     for r in range(n_rows):
         row = r % n_basis
         for j in range(d):
-            misfit[r, j] -= predicted[row, j]
+            summed[row, j] += step_weight[r] * (actions[r, j] - latent_part[r, j])
     # sum_r w_r E[z_r z_r^T]: q(W) needs it for the current q(z), and so does b' after the new one.
     latent_gram = (z_mean * step_weight[:, None]).T @ z_mean + weighted_steps * z_scale
     for sweep in range(max_sweeps):
@@ -137,14 +156,16 @@ def sweeps(
             tau_dim[j] = tau[group_of[j]]
         # q(M): one eigenbasis of the feature Gram matrix serves every group's covariance; the
         # moment sum_r w_r (a_r - E[W] E[z_r]) phi_r^T sums rows of equal features first.
-        for m in range(g):
+        for m in range(g):  # with the sums over it that the ELBO and b' need
+            spectrum_sums[m] = 0.0
+            spectrum_logs[m] = 0.0
+            spectrum_gram[m] = 0.0
             for i in range(p):
-                spectrum[m, i] = 1.0 / (1.0 / sigma2 + tau[m] * gram_values[i])
-        summed[:] = 0.0
-        for r in range(n_rows):
-            row = r % n_basis
-            for j in range(d):
-                summed[row, j] += step_weight[r] * (misfit[r, j] + predicted[row, j])
+                value = 1.0 / (1.0 / sigma2 + tau[m] * gram_values[i])
+                spectrum[m, i] = value
+                spectrum_sums[m] += value
+                spectrum_logs[m] += math.log(value)
+                spectrum_gram[m] += value * gram_values[i]  # tr(Sigma^M_m C)
         rhs = m_prior / sigma2 + (summed.T @ basis) * tau_dim[:, None]
         rotated = rhs @ gram_vectors
         for j in range(d):
@@ -154,18 +175,16 @@ def sweeps(
         predicted = basis @ m_mean.T
         # q(W): one K x K covariance per group.
         for m in range(g):
-            precision = tau[m] * latent_gram
             for i in range(k):
-                precision[i, i] += alpha_shape[m] / alpha_rate[m, i]
-            cov, logdet = _spd_inverse_logdet(precision)
-            w_cov[m] = cov
-            w_logdet[m] = logdet
+                for j in range(k):
+                    w_precision[i, j] = tau[m] * latent_gram[i, j]
+                w_precision[i, i] += alpha_shape[m] / alpha_rate[m, i]
+            w_logdet[m] = _spd_inverse_logdet(w_precision, w_cov[m])
         for r in range(n_rows):
             row = r % n_basis
             for j in range(d):
                 residual[r, j] = actions[r, j] - predicted[row, j]
-                weighted[r, j] = step_weight[r] * residual[r, j]
-        moment = weighted.T @ z_mean
+        moment = residual.T @ (z_mean * step_weight[:, None])
         outer = np.zeros((g, k, k))  # E[W^(m)]^T E[W^(m)]
         for j in range(d):
             m = group_of[j]
@@ -181,8 +200,7 @@ def sweeps(
         precision = np.eye(k)
         for m in range(g):
             precision += tau[m] * (outer[m] + sizes[m] * w_cov[m])
-        scale, z_logdet = _spd_inverse_logdet(precision)
-        z_scale[:] = scale
+        z_logdet = _spd_inverse_logdet(precision, z_scale)
         projection = (w_mean * tau_dim[:, None]) @ z_scale  # (D, K)
         z_mean[:] = residual @ projection
         # q(alpha)
@@ -192,19 +210,23 @@ def sweeps(
                 w_sq[m, i] = outer[m, i, i] + sizes[m] * w_cov[m, i, i]
                 alpha_rate[m, i] = b_alpha + w_sq[m, i] / 2.0
         # q(tau), from b' as vb.expected_squared_residual regroups it.
-        misfit[:] = residual - z_mean @ w_mean.T
+        # b' needs the misfit a - E[M] phi - E[W] E[z]; the next q(M) the same plus E[M] phi.
+        latent_part = z_mean @ w_mean.T
         per_dim[:] = 0.0
+        summed[:] = 0.0
         for r in range(n_rows):
+            row = r % n_basis
             for j in range(d):
-                per_dim[j] += step_weight[r] * misfit[r, j] ** 2
+                misfit = residual[r, j] - latent_part[r, j]
+                per_dim[j] += step_weight[r] * misfit * misfit
+                summed[row, j] += step_weight[r] * (misfit + predicted[row, j])
         latent_gram = (z_mean * step_weight[:, None]).T @ z_mean + weighted_steps * z_scale
         squared_residual = np.zeros(g)
         for j in range(d):
             squared_residual[group_of[j]] += per_dim[j]
         for m in range(g):
-            squared_residual[m] += weighted_steps * np.sum(outer[m] * z_scale)
-            # tr(Sigma^M_m C) = sum_i spectrum_mi lambda_i in the shared eigenbasis
-            squared_residual[m] += sizes[m] * (np.sum(w_cov[m] * latent_gram) + spectrum[m] @ gram_values)
+            squared_residual[m] += weighted_steps * _frobenius(outer[m], z_scale)
+            squared_residual[m] += sizes[m] * (_frobenius(w_cov[m], latent_gram) + spectrum_gram[m])
             tau_rate[m] = b_tau + squared_residual[m] / 2.0
         # The ELBO (vb.elbo, term by term).
         elbo = 0.0
@@ -223,11 +245,7 @@ def sweeps(
         elbo += weighted_steps * (k / 2.0 - np.trace(z_scale) / 2.0 + z_logdet / 2.0) - z_sq / 2.0
         m_kl = np.sum((m_mean - m_prior) ** 2) / (2.0 * sigma2)
         for m in range(g):
-            m_kl += (
-                0.5
-                * sizes[m]
-                * (np.sum(spectrum[m]) / sigma2 - p + p * math.log(sigma2) - np.sum(np.log(spectrum[m])))
-            )
+            m_kl += 0.5 * sizes[m] * (spectrum_sums[m] / sigma2 - p + p * math.log(sigma2) - spectrum_logs[m])
         elbo -= m_kl
         for m in range(g):
             digamma_alpha, gammaln_alpha = shape_stats[0, 1, m], shape_stats[0, 2, m]
