@@ -6,7 +6,8 @@ Writes ``benchmarks/results/speed.json`` and prints a table:
 
 a. one GrouPS update at the paper's size (15 kept rollouts, T = 25, D = 12, p = 11, K = 6), with
    exactly 20 inner sweeps and with the convergence stop, against pycma's ``tell`` on the same
-   132-dimensional problem with population 30; the ratio is measured in the same run;
+   132-dimensional problem with population 30; the ratio is measured in the same run, the calls
+   timed in turn;
 b. the update's time and peak memory (tracemalloc) as D, T and the number of rollouts grow tenfold
    twice (the other sizes at the paper's values; groups of 4 action dimensions);
 c. the wall time of ``groupps reproduce fig4`` at its default size on 2 workers.
@@ -24,7 +25,7 @@ import platform
 import tempfile
 import time
 import tracemalloc
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from pathlib import Path
 
 import cma
@@ -39,17 +40,30 @@ from groupps.grouping import Grouping
 RESULTS = Path(__file__).parent / "results" / "speed.json"
 
 
-def median_time(fn: Callable[[], object], repeat: int, setup: Callable[[], object] | None = None) -> float:
-    """Median wall time of ``fn()`` in seconds, after one warm-up call; ``setup()`` runs untimed
-    before every call."""
+def median_time(fn: Callable[[], object], repeat: int) -> float:
+    """Median wall time of ``fn()`` in seconds, after one warm-up call."""
     times = []
     for _ in range(repeat + 1):
-        if setup is not None:
-            setup()
         start = time.perf_counter()
         fn()
         times.append(time.perf_counter() - start)
     return float(np.median(times[1:]))
+
+
+def interleaved_median_times(
+    fns: Sequence[Callable[[], object]], repeat: int, setups: Sequence[Callable[[], object] | None]
+) -> list[float]:
+    """Median wall times of several callables timed in turn, one call of each per round, so that a
+    change in the machine's load hits all of them alike (the ratios are what is reported)."""
+    times: list[list[float]] = [[] for _ in fns]
+    for _ in range(repeat + 1):
+        for fn, setup, record in zip(fns, setups, times, strict=True):
+            if setup is not None:
+                setup()
+            start = time.perf_counter()
+            fn()
+            record.append(time.perf_counter() - start)
+    return [float(np.median(record[1:])) for record in times]
 
 
 def peak_memory(fn: Callable[[], object]) -> int:
@@ -114,11 +128,17 @@ def cma_tell(dim: int = 132, popsize: int = 30) -> tuple[Callable[[], None], Cal
 def measure_updates(repeat: int) -> dict[str, object]:
     """Parts a and b: the update at the paper's size against pycma's tell, and its growth."""
     paper = update_problem()
-    t_steps = median_time(groups_update(paper, None, per_step=True), repeat)
-    t20 = median_time(groups_update(paper, None), repeat)
-    tstop = median_time(groups_update(paper, 1e-6), repeat)
     tell, ask = cma_tell()
-    tcma = median_time(tell, repeat * 5, setup=ask)
+    t_steps, t20, tstop, tcma = interleaved_median_times(
+        [
+            groups_update(paper, None, per_step=True),
+            groups_update(paper, None),
+            groups_update(paper, 1e-6),
+            tell,
+        ],
+        repeat * 5,
+        [None, None, None, ask],
+    )
     sweeps = len(groups_update(paper, 1e-6)().elbo)
     results: dict[str, object] = {
         "paper_size": {

@@ -50,6 +50,17 @@ def test_compiled_fit_equals_the_numpy_sweeps_and_elbo(grouping, shared_features
         )
 
 
+@pytest.mark.parametrize("grouping", GROUPINGS)
+@pytest.mark.parametrize("shared_features", [True, False])
+def test_initial_posterior_has_the_latents_of_update_z(grouping, shared_features):
+    data, priors, post = make_problem(GROUPINGS[grouping], seed=6, shared_features=shared_features)
+    g, k = post.alpha_rate.shape
+    start = vb.initial_posterior(data, post.m_mean, post.w_mean, np.full(g, 0.7), np.ones((g, k)), priors)
+    numpy_z = vb.update_z(start, data, priors)
+    np.testing.assert_allclose(start.z_mean, numpy_z.z_mean, rtol=1e-10, atol=1e-13)
+    np.testing.assert_allclose(start.z_scale, numpy_z.z_scale, rtol=1e-10)
+
+
 def test_compiled_fit_refuses_a_precision_that_is_not_positive_definite():
     data, priors, post = make_problem(GROUPINGS["three"])
     broken = replace(post, alpha_rate=np.full_like(post.alpha_rate, -1e-9))  # E[alpha] << 0: indefinite

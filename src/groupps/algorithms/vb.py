@@ -374,19 +374,37 @@ def initial_posterior(
     alpha_shape = priors.a_alpha + grouping.sizes / 2.0
     tau_shape = priors.a_tau + grouping.sizes * data.weighted_steps / 2.0
     n, t = data.actions.shape[:2]
-    post = GFAPosterior(
+    m, w = np.ascontiguousarray(m), np.ascontiguousarray(w)
+    z_mean, z_scale, w_cov = np.empty((n * t, k)), np.empty((k, k)), np.zeros((g, k, k))
+    # update_z's arithmetic, compiled (this runs at every GrouPS update)
+    actions, basis, _, group_of, sizes = _kernel_data(data)
+    vb_kernel.initial_latents(actions, basis, m, w, w_cov, tau, group_of, sizes, z_mean, z_scale)
+    return GFAPosterior(
         m_mean=m,
         m_cov=np.zeros((g, p, p)),
         w_mean=w,
-        w_cov=np.zeros((g, k, k)),
-        z_mean=np.zeros((n, t, k)),
-        z_scale=np.eye(k),
+        w_cov=w_cov,
+        z_mean=z_mean.reshape(n, t, k),
+        z_scale=z_scale,
         alpha_shape=alpha_shape,
         alpha_rate=alpha_shape[:, None] / alpha,
         tau_shape=tau_shape,
         tau_rate=tau_shape / tau,
     )
-    return update_z(post, data, priors)
+
+
+def _kernel_data(data: GFAData) -> tuple[Array, Array, Array, NDArray[np.int64], Array]:
+    """The data as :mod:`vb_kernel` takes it: actions (R, D), the feature basis (B, P) (one rollout's
+    features when all rollouts share them, else all R rows), step weights (R,), group_of (D,) and the
+    group sizes (G,)."""
+    shared = data.features.strides[0] == 0  # a broadcast view: every rollout has the same features
+    return (
+        np.ascontiguousarray(data.flat_actions),
+        np.ascontiguousarray(data.features[0] if shared else data.flat_features),
+        np.ascontiguousarray(data.flat_step_weight),
+        data.grouping.group_of.astype(np.int64),
+        data.grouping.sizes.astype(np.float64),
+    )
 
 
 def update_m(post: GFAPosterior, data: GFAData, priors: Priors) -> GFAPosterior:
@@ -563,7 +581,8 @@ def fit_posterior(
         raise ValueError(f"max_sweeps must be >= 1, got {max_sweeps}")
     if tol is not None and not tol >= 0:
         raise ValueError(f"tol must be >= 0 or None, got {tol}")
-    sizes = data.grouping.sizes.astype(np.float64)
+    kernel_data = _kernel_data(data)
+    sizes = kernel_data[4]
     # After the first sweep the Gamma shapes are these constants, so are their digamma and gammaln.
     shapes = np.stack([priors.a_alpha + sizes / 2.0, priors.a_tau + sizes * data.weighted_steps / 2.0])
     shape_stats = np.stack([shapes, digamma(shapes), gammaln(shapes)], axis=1)
@@ -579,13 +598,8 @@ def fit_posterior(
     }
     state = {name: np.array(value, dtype=np.float64, order="C") for name, value in state.items()}
     history = np.empty(max_sweeps)
-    shared = data.features.strides[0] == 0  # a broadcast view: every rollout has the same features
     n_sweeps = vb_kernel.sweeps(
-        np.ascontiguousarray(data.flat_actions),
-        np.ascontiguousarray(data.features[0] if shared else data.flat_features),
-        np.ascontiguousarray(data.flat_step_weight),
-        data.grouping.group_of.astype(np.int64),
-        sizes,
+        *kernel_data,
         np.ascontiguousarray(data.gram_eigenvectors),
         data.gram_eigenvalues,
         data.weighted_steps,

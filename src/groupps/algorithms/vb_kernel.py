@@ -81,6 +81,41 @@ def _gamma_kl(shape, rate, digamma_shape, gammaln_shape, prior_shape, prior_rate
 
 
 @njit(cache=True)
+def _update_z(residual, w_mean, w_cov, tau, group_of, sizes, z_mean, z_scale):
+    """q(z) (vb.update_z) in place on z_mean (R, K) and z_scale (K, K), from the residual a - E[M] phi
+    (R, D); returns E[W^(m)]^T E[W^(m)] (G, K, K) and log det z_scale."""
+    d, k = w_mean.shape
+    outer = np.zeros((sizes.shape[0], k, k))
+    for j in range(d):
+        for a in range(k):
+            for b in range(k):
+                outer[group_of[j], a, b] += w_mean[j, a] * w_mean[j, b]
+    precision = np.eye(k)
+    for m in range(sizes.shape[0]):
+        precision += tau[m] * (outer[m] + sizes[m] * w_cov[m])
+    z_logdet = _spd_inverse_logdet(precision, z_scale)
+    projection = np.empty((d, k))  # diag(tau) E[W] S
+    for j in range(d):
+        for a in range(k):
+            projection[j, a] = tau[group_of[j]] * w_mean[j, a]
+    z_mean[:] = residual @ (projection @ z_scale)
+    return outer, z_logdet
+
+
+@njit(cache=True)
+def initial_latents(actions, basis, m_mean, w_mean, w_cov, tau, group_of, sizes, z_mean, z_scale):
+    """q(z) for a posterior at a point (``vb.initial_posterior``), in place on z_mean (R, K) and
+    z_scale (K, K); arguments as for :func:`sweeps`, tau (G,) E[tau]."""
+    predicted = basis @ m_mean.T
+    n_basis = basis.shape[0]
+    residual = np.empty_like(actions)
+    for r in range(actions.shape[0]):
+        for j in range(actions.shape[1]):
+            residual[r, j] = actions[r, j] - predicted[r % n_basis, j]
+    _update_z(residual, w_mean, w_cov, tau, group_of, sizes, z_mean, z_scale)
+
+
+@njit(cache=True)
 def sweeps(
     actions,
     basis,
@@ -185,7 +220,6 @@ def sweeps(
             for j in range(d):
                 residual[r, j] = actions[r, j] - predicted[row, j]
         moment = residual.T @ (z_mean * step_weight[:, None])
-        outer = np.zeros((g, k, k))  # E[W^(m)]^T E[W^(m)]
         for j in range(d):
             m = group_of[j]
             for a in range(k):
@@ -193,16 +227,8 @@ def sweeps(
                 for b in range(k):
                     total += w_cov[m, a, b] * moment[j, b]
                 w_mean[j, a] = tau[m] * total
-            for a in range(k):
-                for b in range(k):
-                    outer[m, a, b] += w_mean[j, a] * w_mean[j, b]
         # q(z): one K x K scale for every z.
-        precision = np.eye(k)
-        for m in range(g):
-            precision += tau[m] * (outer[m] + sizes[m] * w_cov[m])
-        z_logdet = _spd_inverse_logdet(precision, z_scale)
-        projection = (w_mean * tau_dim[:, None]) @ z_scale  # (D, K)
-        z_mean[:] = residual @ projection
+        outer, z_logdet = _update_z(residual, w_mean, w_cov, tau, group_of, sizes, z_mean, z_scale)
         # q(alpha)
         w_sq = np.zeros((g, k))
         for m in range(g):
