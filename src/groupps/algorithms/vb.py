@@ -377,8 +377,7 @@ def initial_posterior(
     m, w = np.ascontiguousarray(m), np.ascontiguousarray(w)
     z_mean, z_scale, w_cov = np.empty((n * t, k)), np.empty((k, k)), np.zeros((g, k, k))
     # update_z's arithmetic, compiled (this runs at every GrouPS update)
-    actions, basis, _, group_of, sizes = _kernel_data(data)
-    vb_kernel.initial_latents(actions, basis, m, w, w_cov, tau, group_of, sizes, z_mean, z_scale)
+    vb_kernel.initial_latents(*_kernel_data(data), m, w, w_cov, tau, z_mean, z_scale)
     return GFAPosterior(
         m_mean=m,
         m_cov=np.zeros((g, p, p)),

@@ -18,6 +18,7 @@ import numpy as np
 from numba import njit
 
 LOG_2PI = math.log(2.0 * math.pi)
+CHUNK_ENTRIES = 32768  # a pass over the (R, D) actions takes this many entries (256 kB) at a time
 
 
 @njit(cache=True)
@@ -81,9 +82,9 @@ def _gamma_kl(shape, rate, digamma_shape, gammaln_shape, prior_shape, prior_rate
 
 
 @njit(cache=True)
-def _update_z(residual, w_mean, w_cov, tau, group_of, sizes, z_mean, z_scale):
-    """q(z) (vb.update_z) in place on z_mean (R, K) and z_scale (K, K), from the residual a - E[M] phi
-    (R, D); returns E[W^(m)]^T E[W^(m)] (G, K, K) and log det z_scale."""
+def _latent_scale(w_mean, w_cov, tau, group_of, sizes, z_scale):
+    """q(z)'s scale S (K, K) in place (vb.update_z); returns E[W^(m)]^T E[W^(m)] (G, K, K), log det S
+    and the projection diag(tau) E[W] S (D, K) that maps a - E[M] phi to E[z]."""
     d, k = w_mean.shape
     outer = np.zeros((sizes.shape[0], k, k))
     for j in range(d):
@@ -94,25 +95,66 @@ def _update_z(residual, w_mean, w_cov, tau, group_of, sizes, z_mean, z_scale):
     for m in range(sizes.shape[0]):
         precision += tau[m] * (outer[m] + sizes[m] * w_cov[m])
     z_logdet = _spd_inverse_logdet(precision, z_scale)
-    projection = np.empty((d, k))  # diag(tau) E[W] S
+    projection = np.empty((d, k))
     for j in range(d):
         for a in range(k):
             projection[j, a] = tau[group_of[j]] * w_mean[j, a]
-    z_mean[:] = residual @ (projection @ z_scale)
-    return outer, z_logdet
+    return outer, z_logdet, projection @ z_scale
 
 
 @njit(cache=True)
-def initial_latents(actions, basis, m_mean, w_mean, w_cov, tau, group_of, sizes, z_mean, z_scale):
+def _pass_over_rows(actions, predicted, step_weight, w_mean, z_mean, projection, statistics):
+    """One pass over the rows, in chunks that stay in cache: with ``projection`` (D, K) non-empty,
+    first E[z_r] = (a_r - E[M] phi_r) projection in place on z_mean (R, K); then the sums the next
+    updates need, written into ``statistics`` = (summed (B, D): sum_r w_r (a_r - E[W] E[z_r]) by
+    basis row; per_dim (D,): sum_r w_r |a_r - E[M] phi_r - E[W] E[z_r]|^2 per dimension; actions_z
+    (D, K): sum_r w_r a_r E[z_r]^T; z_by_row (B, K): sum_r w_r E[z_r] by basis row; latent_gram
+    (K, K): sum_r w_r E[z_r] E[z_r]^T). ``predicted`` (B, D) is E[M] phi of the basis rows."""
+    summed, per_dim, actions_z, z_by_row, latent_gram = statistics
+    n_rows, d = actions.shape
+    n_basis, k = predicted.shape[0], z_mean.shape[1]
+    for array in (summed, actions_z, z_by_row, latent_gram):
+        array[:] = 0.0
+    per_dim[:] = 0.0
+    if projection.shape[0] > 0:
+        predicted_part = predicted @ projection
+    rows_per_chunk = max(1, CHUNK_ENTRIES // d)
+    for start in range(0, n_rows, rows_per_chunk):
+        stop = min(start + rows_per_chunk, n_rows)
+        chunk = actions[start:stop]
+        if projection.shape[0] > 0:
+            z_chunk = chunk @ projection
+            for i in range(stop - start):
+                for a in range(k):
+                    z_chunk[i, a] -= predicted_part[(start + i) % n_basis, a]
+            z_mean[start:stop] = z_chunk
+        else:
+            z_chunk = np.ascontiguousarray(z_mean[start:stop])
+        latent_part = z_chunk @ w_mean.T
+        weighted_z = z_chunk * step_weight[start:stop, None]
+        actions_z += chunk.T @ weighted_z
+        latent_gram += weighted_z.T @ z_chunk
+        for i in range(stop - start):
+            row, weight = (start + i) % n_basis, step_weight[start + i]
+            for j in range(d):
+                unexplained = chunk[i, j] - latent_part[i, j]
+                misfit = unexplained - predicted[row, j]
+                per_dim[j] += weight * misfit * misfit
+                summed[row, j] += weight * unexplained
+            for a in range(k):
+                z_by_row[row, a] += weighted_z[i, a]
+
+
+@njit(cache=True)
+def initial_latents(
+    actions, basis, step_weight, group_of, sizes, m_mean, w_mean, w_cov, tau, z_mean, z_scale
+):
     """q(z) for a posterior at a point (``vb.initial_posterior``), in place on z_mean (R, K) and
     z_scale (K, K); arguments as for :func:`sweeps`, tau (G,) E[tau]."""
-    predicted = basis @ m_mean.T
-    n_basis = basis.shape[0]
-    residual = np.empty_like(actions)
-    for r in range(actions.shape[0]):
-        for j in range(actions.shape[1]):
-            residual[r, j] = actions[r, j] - predicted[r % n_basis, j]
-    _update_z(residual, w_mean, w_cov, tau, group_of, sizes, z_mean, z_scale)
+    n_basis, d, k = basis.shape[0], actions.shape[1], w_mean.shape[1]
+    _, _, projection = _latent_scale(w_mean, w_cov, tau, group_of, sizes, z_scale)
+    unused = (np.empty((n_basis, d)), np.empty(d), np.empty((d, k)), np.empty((n_basis, k)), np.empty((k, k)))
+    _pass_over_rows(actions, basis @ m_mean.T, step_weight, w_mean, z_mean, projection, unused)
 
 
 @njit(cache=True)
@@ -160,7 +202,7 @@ def sweeps(
     max_sweeps : int; tol : relative ELBO rise to stop at, negative for never
     elbo_out : (max_sweeps,) receives the ELBO after each sweep
     """
-    n_rows, d = actions.shape
+    d = actions.shape[1]
     n_basis, p = basis.shape
     k = w_mean.shape[1]
     g = sizes.shape[0]
@@ -171,20 +213,18 @@ def sweeps(
     spectrum_sums, spectrum_logs, spectrum_gram = np.empty(g), np.empty(g), np.empty(g)
     w_precision = np.empty((k, k))
     w_logdet = np.empty(g)
-    residual = np.empty((n_rows, d))  # a - E[M] phi
-    summed = np.empty((n_basis, d))
-    per_dim = np.empty(d)
     tau_dim = np.empty(d)
+    statistics = (
+        np.empty((n_basis, d)),
+        np.empty(d),
+        np.empty((d, k)),
+        np.empty((n_basis, k)),
+        np.empty((k, k)),
+    )
+    summed, per_dim, actions_z, z_by_row, z_gram = statistics
+    no_projection = np.empty((0, k))
     predicted = basis @ m_mean.T  # E[M] phi for the basis rows, (B, D)
-    # sum_r w_r (a_r - E[W] E[z_r]), by feature row: q(M)'s moment before the features
-    latent_part = z_mean @ w_mean.T
-    summed[:] = 0.0
-    for r in range(n_rows):
-        row = r % n_basis
-        for j in range(d):
-            summed[row, j] += step_weight[r] * (actions[r, j] - latent_part[r, j])
-    # sum_r w_r E[z_r z_r^T]: q(W) needs it for the current q(z), and so does b' after the new one.
-    latent_gram = (z_mean * step_weight[:, None]).T @ z_mean + weighted_steps * z_scale
+    _pass_over_rows(actions, predicted, step_weight, w_mean, z_mean, no_projection, statistics)
     for sweep in range(max_sweeps):
         tau = tau_shape / tau_rate
         for j in range(d):
@@ -208,18 +248,16 @@ def sweeps(
                 rotated[j, i] *= spectrum[group_of[j], i]
         m_mean[:] = rotated @ gram_vectors.T
         predicted = basis @ m_mean.T
-        # q(W): one K x K covariance per group.
+        # q(W): one K x K covariance per group, from sum_r w_r E[z_r z_r^T] of the current q(z).
+        latent_gram = z_gram + weighted_steps * z_scale
         for m in range(g):
             for i in range(k):
                 for j in range(k):
                     w_precision[i, j] = tau[m] * latent_gram[i, j]
                 w_precision[i, i] += alpha_shape[m] / alpha_rate[m, i]
             w_logdet[m] = _spd_inverse_logdet(w_precision, w_cov[m])
-        for r in range(n_rows):
-            row = r % n_basis
-            for j in range(d):
-                residual[r, j] = actions[r, j] - predicted[row, j]
-        moment = residual.T @ (z_mean * step_weight[:, None])
+        # sum_r w_r (a_r - E[M] phi_r) E[z_r]^T, the E[M] phi part summed by basis row first
+        moment = actions_z - predicted.T @ z_by_row
         for j in range(d):
             m = group_of[j]
             for a in range(k):
@@ -227,8 +265,10 @@ def sweeps(
                 for b in range(k):
                     total += w_cov[m, a, b] * moment[j, b]
                 w_mean[j, a] = tau[m] * total
-        # q(z): one K x K scale for every z.
-        outer, z_logdet = _update_z(residual, w_mean, w_cov, tau, group_of, sizes, z_mean, z_scale)
+        # q(z), then in the same pass over the rows the sums for b' and for the next sweep
+        outer, z_logdet, projection = _latent_scale(w_mean, w_cov, tau, group_of, sizes, z_scale)
+        _pass_over_rows(actions, predicted, step_weight, w_mean, z_mean, projection, statistics)
+        latent_gram = z_gram + weighted_steps * z_scale
         # q(alpha)
         w_sq = np.zeros((g, k))
         for m in range(g):
@@ -236,17 +276,6 @@ def sweeps(
                 w_sq[m, i] = outer[m, i, i] + sizes[m] * w_cov[m, i, i]
                 alpha_rate[m, i] = b_alpha + w_sq[m, i] / 2.0
         # q(tau), from b' as vb.expected_squared_residual regroups it.
-        # b' needs the misfit a - E[M] phi - E[W] E[z]; the next q(M) the same plus E[M] phi.
-        latent_part = z_mean @ w_mean.T
-        per_dim[:] = 0.0
-        summed[:] = 0.0
-        for r in range(n_rows):
-            row = r % n_basis
-            for j in range(d):
-                misfit = residual[r, j] - latent_part[r, j]
-                per_dim[j] += step_weight[r] * misfit * misfit
-                summed[row, j] += step_weight[r] * (misfit + predicted[row, j])
-        latent_gram = (z_mean * step_weight[:, None]).T @ z_mean + weighted_steps * z_scale
         squared_residual = np.zeros(g)
         for j in range(d):
             squared_residual[group_of[j]] += per_dim[j]
@@ -264,10 +293,7 @@ def sweeps(
                 + sizes[m] / 2.0 * weighted_steps * log_tau
                 - tau_mean / 2.0 * squared_residual[m]
             )
-        z_sq = 0.0
-        for r in range(n_rows):
-            for a in range(k):
-                z_sq += step_weight[r] * z_mean[r, a] ** 2
+        z_sq = np.trace(z_gram)  # sum_r w_r |E[z_r]|^2
         elbo += weighted_steps * (k / 2.0 - np.trace(z_scale) / 2.0 + z_logdet / 2.0) - z_sq / 2.0
         m_kl = np.sum((m_mean - m_prior) ** 2) / (2.0 * sigma2)
         for m in range(g):
