@@ -77,3 +77,17 @@ def test_a_three_iteration_leg_lift_reproduction_writes_its_files(tmp_path):
     assert all(np.isfinite(float(r["regret"])) for r in rows)
     for name in ("summary.csv", "leglift.png", "leglift.pdf", "pose.png", "motion.gif"):
         assert (out / name).stat().st_size > 0, name
+
+
+def test_a_longer_hold_extends_the_same_motion():
+    k = 0.2 * np.random.default_rng(1).standard_normal((2, 17, 8))
+    short, longer = HumanoidLegLift(hold=0.0).heights(k), HumanoidLegLift(hold=0.5).heights(k)
+    assert short[0].shape == (2, N_POINTS) and longer[0].shape == (2, N_POINTS + 5)
+    for a, b in zip(short, longer, strict=True):
+        np.testing.assert_array_equal(b[:, :N_POINTS], a)
+
+
+@pytest.mark.parametrize("hold", [-0.1, 0.25, float("nan")])
+def test_a_hold_that_is_not_a_multiple_of_the_control_period_is_refused(hold):
+    with pytest.raises(ValueError, match="hold must be"):
+        HumanoidLegLift(hold=hold)

@@ -51,7 +51,7 @@ Array = NDArray[np.float64]
 os.environ.setdefault("MUJOCO_GL", "egl")  # read by mujoco when it is imported: headless rendering
 
 N_POINTS = 15
-HOLD_POINTS = 10  # the last targets are held this many more points (1 s) to see whether the pose stands
+HOLD_POINTS = 10  # by default the last targets are held 10 more points (1 s): does the pose stand?
 POINT_SECONDS = 0.1
 SUBSTEPS = 5  # physics steps between target updates: 0.015 s at the model's 0.003 s
 MAX_RETURN = 5.0
@@ -134,14 +134,16 @@ def _simulator():
     return mujoco, model, data, names, head, feet, qadr
 
 
-def _simulate(controllers: Array, features: Array, render: tuple[int, int] | None = None):
-    """Heights of the head, the left foot and the right foot at the points of the motion and the hold,
-    shapes (H, T + HOLD_POINTS) each; with ``render`` (height, width), also one RGB frame per point
-    of the first controller."""
+def _simulate(
+    controllers: Array, features: Array, hold_points: int = HOLD_POINTS, render: tuple[int, int] | None = None
+):
+    """Heights of the head, the left foot and the right foot at the points of the motion and the
+    hold, shapes (H, T + hold_points) each; with ``render`` (height, width), also one RGB frame per
+    point of the first controller."""
     mujoco, model, data, _, head, (foot, right), qadr = _simulator()
     steps_per_point = round(POINT_SECONDS / (model.opt.timestep * SUBSTEPS))
     low, high = model.actuator_ctrlrange[:, 0], model.actuator_ctrlrange[:, 1]
-    heads = np.empty((controllers.shape[0], N_POINTS + HOLD_POINTS))
+    heads = np.empty((controllers.shape[0], N_POINTS + hold_points))
     feet, rights = np.empty_like(heads), np.empty_like(heads)
     frames = []
     renderer = mujoco.Renderer(model, *render) if render else None
@@ -150,7 +152,7 @@ def _simulate(controllers: Array, features: Array, render: tuple[int, int] | Non
         q0 = data.qpos[qadr].copy()
         targets = np.clip(q0 + features @ controller.T, low, high)  # (T, 17)
         previous = q0
-        for t in range(N_POINTS + HOLD_POINTS):
+        for t in range(N_POINTS + hold_points):
             target = targets[min(t, N_POINTS - 1)]
             for s in range(1, steps_per_point + 1):
                 data.ctrl[:] = previous + (target - previous) * s / steps_per_point
@@ -175,7 +177,7 @@ def _standing_heights(features: Array) -> Array:
 
 def leg_lift_return(heights: tuple[Array, Array, Array], standing: Array) -> Array:
     """The reward of the module's documentation from the heights of the head, the left foot and the
-    right foot, (H, T + HOLD_POINTS) each, and their standing values (3,); shape (H,)."""
+    right foot, (H, T + hold points) each, and their standing values (3,); shape (H,)."""
     heads, feet, rights = heights
     head0, foot0, right0 = standing
     upright = np.exp(-5.0 * np.abs(heads - head0)) * np.exp(-5.0 * np.maximum(0.0, rights - right0))
@@ -183,7 +185,7 @@ def leg_lift_return(heights: tuple[Array, Array, Array], standing: Array) -> Arr
     return np.mean(upright * (1.0 + 10.0 * lift), axis=1)
 
 
-def _chunk_rollout(args: tuple[Array, Array]) -> tuple[Array, Array, Array]:
+def _chunk_rollout(args: tuple[Array, Array, int]) -> tuple[Array, Array, Array]:
     return _simulate(*args)[0]
 
 
@@ -194,16 +196,24 @@ class HumanoidLegLift:
     ----------
     n_features : Gaussian time bases over the 15 control points
     workers : processes for rollouts (1: in this process)
+    hold : seconds the last targets are held after the motion, in steps of 0.1 s
     """
 
     name = "humanoid"
     metric = "regret"
     extra_metrics = ("head_height_min", "left_foot_lift_max", "right_foot_lift_max")
 
-    def __init__(self, n_features: int = 8, workers: int = 1) -> None:
+    def __init__(
+        self, n_features: int = 8, workers: int = 1, hold: float = HOLD_POINTS * POINT_SECONDS
+    ) -> None:
         if int(workers) != workers or workers < 1:
             raise ValueError(f"workers must be an integer >= 1, got {workers}")
         self.workers = int(workers)
+        if not (
+            np.isfinite(hold) and hold >= 0 and abs(round(hold / POINT_SECONDS) * POINT_SECONDS - hold) < 1e-9
+        ):
+            raise ValueError(f"hold must be a multiple of {POINT_SECONDS} s and >= 0, got {hold}")
+        self.hold_points = round(hold / POINT_SECONDS)
         names = _simulator()[3]
         self.joint_names: tuple[str, ...] = tuple(names)
         self.action_dim = len(names)
@@ -219,17 +229,17 @@ class HumanoidLegLift:
         """Head, left-foot and right-foot heights of the settled standing pose, (3,)."""
 
     def heights(self, controllers: Array) -> tuple[Array, Array, Array]:
-        """Head, left-foot and right-foot heights over the motion and the hold, (H, T + HOLD_POINTS)."""
+        """Head, left-foot and right-foot heights over the motion and the hold, (H, T + hold points)."""
         k = np.asarray(controllers, dtype=np.float64)
         if k.ndim != 3 or k.shape[1:] != (self.action_dim, self.features.shape[1]):
             raise ValueError(
                 f"controllers must have shape (H, {self.action_dim}, {self.features.shape[1]}), got {k.shape}"
             )
         if self.workers == 1 or k.shape[0] < 2:
-            return _simulate(k, self.features)[0]
+            return _simulate(k, self.features, self.hold_points)[0]
         chunks = np.array_split(k, min(self.workers, k.shape[0]))
         with ProcessPoolExecutor(max_workers=self.workers) as pool:
-            parts = list(pool.map(_chunk_rollout, [(c, self.features) for c in chunks]))
+            parts = list(pool.map(_chunk_rollout, [(c, self.features, self.hold_points) for c in chunks]))
         return tuple(np.vstack([p[i] for p in parts]) for i in range(3))
 
     def rollout(self, controllers: Array) -> Array:
@@ -251,5 +261,6 @@ class HumanoidLegLift:
     def frames(self, controller: Array, height: int = 360, width: int = 480) -> list[NDArray[np.uint8]]:
         """RGB frames (offscreen, ``MUJOCO_GL=egl`` by default) of the controller at every point of
         the motion and the hold."""
-        _, frames = _simulate(np.asarray(controller, dtype=np.float64)[None], self.features, (height, width))
+        controllers = np.asarray(controller, dtype=np.float64)[None]
+        _, frames = _simulate(controllers, self.features, self.hold_points, (height, width))
         return frames

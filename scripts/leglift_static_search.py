@@ -1,0 +1,66 @@
+"""Is a held one-leg stance within reach of the humanoid task? (run on demand, not a test)
+
+    python scripts/leglift_static_search.py [--seeds 2] [--iterations 150]
+
+Searches 17 numbers instead of the protocol's 17 x 8: one joint-target offset per joint, ramped in
+linearly over the first second and then held (a quasi-static motion), with pycma (population 16,
+sigma 0.3 rad) on the task's own return. For each seed it prints the best controller's return and
+heights, and then simulates it for 4 s more at its last targets to see whether the pose stands or
+only tips over slowly. Writes ``scripts/results/leglift_static_search.json``. Needs the mujoco extra.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+import cma
+import numpy as np
+
+from groupps.tasks.humanoid import N_POINTS, HumanoidLegLift
+
+RESULTS = Path(__file__).parent / "results" / "leglift_static_search.json"
+
+
+def ramp_controllers(task: HumanoidLegLift, offsets: np.ndarray) -> np.ndarray:
+    """Controllers (H, 17, p) whose targets approach ``offsets`` (H, 17) linearly over 1 s, then hold."""
+    ramp = np.clip(np.arange(1, N_POINTS + 1) / 10.0, 0.0, 1.0)
+    weights = np.linalg.lstsq(task.features, ramp, rcond=None)[0]  # (p,)
+    return offsets[:, :, None] * weights
+
+
+def search(seed: int, iterations: int) -> dict[str, object]:
+    task = HumanoidLegLift()
+    es = cma.CMAEvolutionStrategy(
+        np.zeros(task.action_dim), 0.3, {"popsize": 16, "seed": seed + 1, "verbose": -9}
+    )
+    for _ in range(iterations):
+        offsets = np.array(es.ask())
+        es.tell(list(offsets), list(-task.rollout(ramp_controllers(task, offsets))))
+    best = ramp_controllers(task, es.result.xbest[None])[0]
+    result: dict[str, object] = {"seed": seed, "rollouts": 16 * iterations, **task.evaluate(best)}
+    heads, lefts, _ = HumanoidLegLift(hold=5.0).heights(best[None])  # the same motion, 4 s more hold
+    result["head_height_after_4s_more"] = float(heads[0, -1])
+    result["left_foot_lift_after_4s_more"] = float(lefts[0, -1] - task.standing[1])
+    return result
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
+    parser.add_argument("--seeds", type=int, default=2)
+    parser.add_argument("--iterations", type=int, default=150)
+    args = parser.parse_args()
+    results = []
+    for seed in range(args.seeds):
+        results.append(search(seed, args.iterations))
+        print(json.dumps(results[-1]))
+    RESULTS.parent.mkdir(exist_ok=True)
+    RESULTS.write_text(json.dumps(results, indent=2) + "\n")
+    print(f"wrote {RESULTS}")
+
+
+if __name__ == "__main__":
+    main()
