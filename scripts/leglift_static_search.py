@@ -1,12 +1,14 @@
 """Is a held one-leg stance within reach of the humanoid task? (run on demand, not a test)
 
-    python scripts/leglift_static_search.py [--seeds 2] [--iterations 150]
+    python scripts/leglift_static_search.py [--seeds 2] [--iterations 150] [--hold 1] [--balance-margin M]
+                                            [--render DIR]
 
 Searches 17 numbers instead of the protocol's 17 x 8: one joint-target offset per joint, ramped in
 linearly over the first second and then held (a quasi-static motion), with pycma (population 16,
 sigma 0.3 rad) on the task's own return. For each seed it prints the best controller's return and
 heights, and then simulates it for 4 s more at its last targets to see whether the pose stands or
-only tips over slowly. Writes ``scripts/results/leglift_static_search.json``. Needs the mujoco extra.
+only tips over slowly. Writes ``scripts/results/leglift_static_search.json`` (or
+``..._hold<H>_margin<M>.json`` with other settings). Needs the mujoco extra.
 """
 
 from __future__ import annotations
@@ -18,7 +20,7 @@ from pathlib import Path
 import cma
 import numpy as np
 
-from groupps.tasks.humanoid import N_POINTS, HumanoidLegLift
+from groupps.tasks.humanoid import N_POINTS, POINT_SECONDS, HumanoidLegLift
 
 RESULTS = Path(__file__).parent / "results" / "leglift_static_search.json"
 
@@ -30,8 +32,10 @@ def ramp_controllers(task: HumanoidLegLift, offsets: np.ndarray) -> np.ndarray:
     return offsets[:, :, None] * weights
 
 
-def search(seed: int, iterations: int) -> dict[str, object]:
-    task = HumanoidLegLift()
+def search(
+    seed: int, iterations: int, hold: float, balance_margin: float | None, render: Path | None = None
+) -> dict[str, object]:
+    task = HumanoidLegLift(hold=hold, balance_margin=balance_margin)
     es = cma.CMAEvolutionStrategy(
         np.zeros(task.action_dim), 0.3, {"popsize": 16, "seed": seed + 1, "verbose": -9}
     )
@@ -39,10 +43,20 @@ def search(seed: int, iterations: int) -> dict[str, object]:
         offsets = np.array(es.ask())
         es.tell(list(offsets), list(-task.rollout(ramp_controllers(task, offsets))))
     best = ramp_controllers(task, es.result.xbest[None])[0]
-    result: dict[str, object] = {"seed": seed, "rollouts": 16 * iterations, **task.evaluate(best)}
-    heads, lefts, _ = HumanoidLegLift(hold=5.0).heights(best[None])  # the same motion, 4 s more hold
-    result["head_height_after_4s_more"] = float(heads[0, -1])
-    result["left_foot_lift_after_4s_more"] = float(lefts[0, -1] - task.standing[1])
+    result: dict[str, object] = {
+        "seed": seed,
+        "hold": hold,
+        "balance_margin": balance_margin,
+        "rollouts": 16 * iterations,
+        **task.evaluate(best),
+    }
+    if render is not None:  # the pose at the end of the hold
+        from PIL import Image
+
+        Image.fromarray(task.frames(best)[-1]).save(render / f"leglift-static-seed{seed}.png")
+    longer = HumanoidLegLift(hold=task.hold_points * POINT_SECONDS + 4.0).trace(best[None])  # the same motion
+    result["head_height_after_4s_more"] = float(longer.head[0, -1])
+    result["left_foot_lift_after_4s_more"] = float(longer.left_foot[0, -1] - task.standing[1])
     return result
 
 
@@ -52,14 +66,20 @@ def main() -> None:
     )
     parser.add_argument("--seeds", type=int, default=2)
     parser.add_argument("--iterations", type=int, default=150)
+    parser.add_argument("--hold", type=float, default=1.0, help="seconds (the task's default: 1)")
+    parser.add_argument("--balance-margin", type=float, default=None, help="m (the task's default: none)")
+    parser.add_argument("--render", type=Path, default=None, help="folder for each seed's final pose (PNG)")
     args = parser.parse_args()
     results = []
     for seed in range(args.seeds):
-        results.append(search(seed, args.iterations))
+        results.append(search(seed, args.iterations, args.hold, args.balance_margin, args.render))
         print(json.dumps(results[-1]))
-    RESULTS.parent.mkdir(exist_ok=True)
-    RESULTS.write_text(json.dumps(results, indent=2) + "\n")
-    print(f"wrote {RESULTS}")
+    path = RESULTS
+    if (args.hold, args.balance_margin) != (1.0, None):
+        path = RESULTS.with_name(f"{RESULTS.stem}_hold{args.hold:g}_margin{args.balance_margin}.json")
+    path.parent.mkdir(exist_ok=True)
+    path.write_text(json.dumps(results, indent=2) + "\n")
+    print(f"wrote {path}")
 
 
 if __name__ == "__main__":

@@ -8,7 +8,7 @@ pytest.importorskip("gymnasium")
 
 from groupps.cli import main
 from groupps.experiments.store import read_csv
-from groupps.tasks.humanoid import HOLD_POINTS, MAX_RETURN, N_POINTS, HumanoidLegLift, leg_lift_return
+from groupps.tasks.humanoid import HOLD_POINTS, MAX_RETURN, N_POINTS, HumanoidLegLift, Trace, leg_lift_return
 
 
 @pytest.fixture(scope="module")
@@ -29,15 +29,15 @@ def test_model_loads_with_the_five_groups(task):
 
 
 def test_zero_policy_stands_through_the_motion_and_the_hold(task):
-    heads, lefts, rights = task.heights(np.zeros((1, 17, 8)))
+    heads, lefts, rights, _ = task.trace(np.zeros((1, 17, 8)))
     assert heads.shape == (1, N_POINTS + HOLD_POINTS)
     assert np.all(np.abs(heads - task.standing[0]) < 0.02)  # the ball-footed original falls in 1.5 s
     assert np.all(np.abs(lefts - task.standing[1]) < 0.01)
     assert np.all(np.abs(rights - task.standing[2]) < 0.01)
 
 
-def heights(head, left, right):
-    return tuple(np.full((1, N_POINTS + HOLD_POINTS), v) for v in (head, left, right))
+def heights(head, left, right, offset=0.1):
+    return Trace(*(np.full((1, N_POINTS + HOLD_POINTS), v) for v in (head, left, right, offset)))
 
 
 def test_a_raised_left_foot_beats_standing_and_falling_or_jumping_do_not_pay():
@@ -53,7 +53,7 @@ def test_a_raised_left_foot_beats_standing_and_falling_or_jumping_do_not_pay():
 
 def test_simulated_returns_match_the_formula_and_parallel_rollouts_the_serial_ones(task):
     k = 0.2 * np.random.default_rng(0).standard_normal((4, 17, 8))
-    np.testing.assert_allclose(task.rollout(k), leg_lift_return(task.heights(k), task.standing))
+    np.testing.assert_allclose(task.rollout(k), leg_lift_return(task.trace(k), task.standing))
     parallel = HumanoidLegLift(workers=2)
     np.testing.assert_array_equal(parallel.rollout(k), task.rollout(k))
 
@@ -81,7 +81,7 @@ def test_a_three_iteration_leg_lift_reproduction_writes_its_files(tmp_path):
 
 def test_a_longer_hold_extends_the_same_motion():
     k = 0.2 * np.random.default_rng(1).standard_normal((2, 17, 8))
-    short, longer = HumanoidLegLift(hold=0.0).heights(k), HumanoidLegLift(hold=0.5).heights(k)
+    short, longer = HumanoidLegLift(hold=0.0).trace(k), HumanoidLegLift(hold=0.5).trace(k)
     assert short[0].shape == (2, N_POINTS) and longer[0].shape == (2, N_POINTS + 5)
     for a, b in zip(short, longer, strict=True):
         np.testing.assert_array_equal(b[:, :N_POINTS], a)
@@ -91,3 +91,26 @@ def test_a_longer_hold_extends_the_same_motion():
 def test_a_hold_that_is_not_a_multiple_of_the_control_period_is_refused(hold):
     with pytest.raises(ValueError, match="hold must be"):
         HumanoidLegLift(hold=hold)
+
+
+def test_the_balance_margin_only_costs_a_lift_with_the_centre_of_mass_off_the_sole():
+    standing = np.array([1.5, 0.01, 0.01])
+    lifted_over_sole = leg_lift_return(heights(1.5, 0.31, 0.01, offset=0.02), standing, balance_margin=0.03)
+    lifted_off_sole = leg_lift_return(heights(1.5, 0.31, 0.01, offset=0.13), standing, balance_margin=0.03)
+    standing_off_sole = leg_lift_return(heights(1.5, 0.01, 0.01, offset=0.13), standing, balance_margin=0.03)
+    assert lifted_over_sole[0] == pytest.approx(4.0)
+    assert lifted_off_sole[0] == pytest.approx(4.0 * np.exp(-20.0 * 0.10))
+    assert standing_off_sole[0] == pytest.approx(1.0)  # both feet down: where the mass is does not matter
+
+
+def test_the_standing_robot_has_its_centre_of_mass_between_the_feet(task):
+    offsets = task.trace(np.zeros((1, 17, 8))).support_offset
+    assert np.all((offsets > 0.05) & (offsets < 0.15))  # about half the 0.2 m between the soles
+
+
+def test_the_balance_task_is_registered_with_its_hold_and_margin():
+    from groupps.tasks import make_task
+
+    task = make_task("humanoid-balance")
+    assert (task.name, task.hold_points, task.balance_margin) == ("humanoid-balance", 20, 0.03)
+    assert task.evaluate(np.zeros((17, 8)))["return"] == pytest.approx(1.0, abs=0.01)  # standing still

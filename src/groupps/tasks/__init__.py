@@ -9,15 +9,16 @@ from groupps.tasks.bimanual import BimanualReaching
 from groupps.tasks.synergy import SynergyTask
 
 
-def _humanoid() -> Task:
+def _humanoid(**kwargs) -> Task:
     from groupps.tasks.humanoid import HumanoidLegLift  # MuJoCo is an optional extra
 
-    return HumanoidLegLift()
+    return HumanoidLegLift(**kwargs)
 
 
 TASKS: dict[str, Callable[[], Task]] = {
     "bimanual": BimanualReaching,
     "humanoid": _humanoid,
+    "humanoid-balance": partial(_humanoid, hold=2.0, balance_margin=0.03, name="humanoid-balance"),
     **{f"bimanual-{n}": partial(BimanualReaching, n) for n in (12, 25, 50)},
     "synergy": SynergyTask,
     **{
@@ -28,7 +29,8 @@ TASKS: dict[str, Callable[[], Task]] = {
 """Registry names -> task factories; ``bimanual-<n>`` for any n >= 2 is accepted too, and
 ``gym:<env id>`` / ``gym-state:<env id>`` for a gymnasium environment with time or state features. ``synergy``
 has 4 groups of 3 relevant dimensions and 4 idle ones (D = 16); ``synergy-<D>`` has 4 groups of D/5
-and D/5 idle ones."""
+and D/5 idle ones. ``humanoid-balance`` is the leg lift with a 2 s hold and the centre of mass
+asked to stay within 3 cm of the right sole while the left foot is up."""
 
 
 def make_task(name: str) -> Task:

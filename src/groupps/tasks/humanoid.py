@@ -30,7 +30,13 @@ up, and about exp(-5) per step once the head has moved by a metre. The head is h
 both ways and the right foot to the ground because a first version, which only penalised a lower
 head, was gamed: rolling onto the back or jumping also lifts the left foot. The reported metric is
 ``regret = 5 - R`` of the noise-free policy (lower is better), with the lowest head height and the
-highest lifts of both feet over the motion and the hold.
+highest lifts of both feet over the motion and the hold, and the horizontal distance of the centre of
+mass from the right sole's centre at the end.
+
+``balance_margin`` (the registry's ``humanoid-balance``: 3 cm, with a 2 s hold) multiplies every
+point by ``exp(-20 max(0, d_t - margin) min(1, lift_t / 0.05))``, d_t that distance: with the left
+foot up the centre of mass must be over the right sole. Without it, the best poses found tip over
+slowly after the hold, whatever its length; with it, poses are found that stand.
 """
 
 from __future__ import annotations
@@ -39,6 +45,7 @@ import os
 from concurrent.futures import ProcessPoolExecutor
 from functools import lru_cache
 from pathlib import Path
+from typing import NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
@@ -55,6 +62,7 @@ HOLD_POINTS = 10  # by default the last targets are held 10 more points (1 s): d
 POINT_SECONDS = 0.1
 SUBSTEPS = 5  # physics steps between target updates: 0.015 s at the model's 0.003 s
 MAX_RETURN = 5.0
+ROBOT_ROOT = 1  # the torso, the body whose subtree is the whole robot (body 0 is the world)
 KP_PER_GEAR, KV_PER_GEAR = 5.0, 0.5
 FOOT_HALF_SIZE = (0.11, 0.05, 0.025)  # m: a 22 x 10 cm sole, like a small human foot
 FOOT_FORWARD = 0.03  # m: the sole's centre ahead of the shin, heel behind it
@@ -130,21 +138,32 @@ def _simulator():
     feet = tuple(
         mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, f"{side}_foot") for side in ("left", "right")
     )
+    sole = model.geom("right_foot").id
     qadr = model.jnt_qposadr[joints]
-    return mujoco, model, data, names, head, feet, qadr
+    return mujoco, model, data, names, head, feet, sole, qadr
+
+
+class Trace(NamedTuple):
+    """What a rollout is scored on, at the points of the motion and the hold, shapes (H, T + hold
+    points): the heights of the head, the left foot and the right foot, and the horizontal distance
+    of the robot's centre of mass from the centre of the right sole."""
+
+    head: Array
+    left_foot: Array
+    right_foot: Array
+    support_offset: Array
 
 
 def _simulate(
     controllers: Array, features: Array, hold_points: int = HOLD_POINTS, render: tuple[int, int] | None = None
-):
-    """Heights of the head, the left foot and the right foot at the points of the motion and the
-    hold, shapes (H, T + hold_points) each; with ``render`` (height, width), also one RGB frame per
-    point of the first controller."""
-    mujoco, model, data, _, head, (foot, right), qadr = _simulator()
+) -> tuple[Trace, list[NDArray[np.uint8]]]:
+    """The trace of each controller (H, 17, p); with ``render`` (height, width), also one RGB frame
+    per point of the first controller."""
+    mujoco, model, data, _, head, (foot, right), sole, qadr = _simulator()
     steps_per_point = round(POINT_SECONDS / (model.opt.timestep * SUBSTEPS))
     low, high = model.actuator_ctrlrange[:, 0], model.actuator_ctrlrange[:, 1]
     heads = np.empty((controllers.shape[0], N_POINTS + hold_points))
-    feet, rights = np.empty_like(heads), np.empty_like(heads)
+    feet, rights, offsets = np.empty_like(heads), np.empty_like(heads), np.empty_like(heads)
     frames = []
     renderer = mujoco.Renderer(model, *render) if render else None
     for h, controller in enumerate(controllers):
@@ -161,31 +180,38 @@ def _simulate(
             heads[h, t] = data.geom_xpos[head, 2]
             feet[h, t] = data.xpos[foot, 2]
             rights[h, t] = data.xpos[right, 2]
+            offsets[h, t] = np.hypot(*(data.subtree_com[ROBOT_ROOT, :2] - data.geom_xpos[sole, :2]))
             if renderer is not None and h == 0:
                 renderer.update_scene(data, camera="track")
                 frames.append(renderer.render().copy())
     if renderer is not None:
         renderer.close()
-    return (heads, feet, rights), frames
+    return Trace(heads, feet, rights, offsets), frames
 
 
 def _standing_heights(features: Array) -> Array:
     """Head, left-foot and right-foot heights at the first control point of the zero policy, (3,)."""
-    heights, _ = _simulate(np.zeros((1, len(GROUPS_ORDER), features.shape[1])), features)
-    return np.array([h[0, 0] for h in heights])
+    trace, _ = _simulate(np.zeros((1, len(GROUPS_ORDER), features.shape[1])), features)
+    return np.array([trace.head[0, 0], trace.left_foot[0, 0], trace.right_foot[0, 0]])
 
 
-def leg_lift_return(heights: tuple[Array, Array, Array], standing: Array) -> Array:
-    """The reward of the module's documentation from the heights of the head, the left foot and the
-    right foot, (H, T + hold points) each, and their standing values (3,); shape (H,)."""
-    heads, feet, rights = heights
+def leg_lift_return(trace: Trace, standing: Array, balance_margin: float | None = None) -> Array:
+    """The reward of the module's documentation from a trace (H, T + hold points) and the standing
+    heights of the head, the left foot and the right foot (3,); shape (H,). With ``balance_margin``
+    (m), every point also counts ``exp(-20 max(0, offset - margin) min(1, lift / 0.05))``: the centre
+    of mass must be over the right sole once the left foot is up."""
     head0, foot0, right0 = standing
-    upright = np.exp(-5.0 * np.abs(heads - head0)) * np.exp(-5.0 * np.maximum(0.0, rights - right0))
-    lift = np.clip(feet - foot0, 0.0, 0.4)
-    return np.mean(upright * (1.0 + 10.0 * lift), axis=1)
+    upright = np.exp(-5.0 * np.abs(trace.head - head0)) * np.exp(
+        -5.0 * np.maximum(0.0, trace.right_foot - right0)
+    )
+    raised = np.maximum(0.0, trace.left_foot - foot0)
+    if balance_margin is not None:
+        off_support = np.maximum(0.0, trace.support_offset - balance_margin)
+        upright = upright * np.exp(-20.0 * off_support * np.minimum(1.0, raised / 0.05))
+    return np.mean(upright * (1.0 + 10.0 * np.minimum(raised, 0.4)), axis=1)
 
 
-def _chunk_rollout(args: tuple[Array, Array, int]) -> tuple[Array, Array, Array]:
+def _chunk_rollout(args: tuple[Array, Array, int]) -> Trace:
     return _simulate(*args)[0]
 
 
@@ -197,15 +223,25 @@ class HumanoidLegLift:
     n_features : Gaussian time bases over the 15 control points
     workers : processes for rollouts (1: in this process)
     hold : seconds the last targets are held after the motion, in steps of 0.1 s
+    balance_margin : if given (m), the return also asks for the centre of mass within this
+        horizontal distance of the right sole's centre while the left foot is up (see
+        :func:`leg_lift_return`); by default it does not
+    name : the registry name
     """
 
     name = "humanoid"
     metric = "regret"
-    extra_metrics = ("head_height_min", "left_foot_lift_max", "right_foot_lift_max")
+    extra_metrics = ("head_height_min", "left_foot_lift_max", "right_foot_lift_max", "support_offset_end")
 
     def __init__(
-        self, n_features: int = 8, workers: int = 1, hold: float = HOLD_POINTS * POINT_SECONDS
+        self,
+        n_features: int = 8,
+        workers: int = 1,
+        hold: float = HOLD_POINTS * POINT_SECONDS,
+        balance_margin: float | None = None,
+        name: str = "humanoid",
     ) -> None:
+        self.name = name
         if int(workers) != workers or workers < 1:
             raise ValueError(f"workers must be an integer >= 1, got {workers}")
         self.workers = int(workers)
@@ -214,6 +250,9 @@ class HumanoidLegLift:
         ):
             raise ValueError(f"hold must be a multiple of {POINT_SECONDS} s and >= 0, got {hold}")
         self.hold_points = round(hold / POINT_SECONDS)
+        if balance_margin is not None and not (np.isfinite(balance_margin) and balance_margin >= 0):
+            raise ValueError(f"balance_margin must be None or a distance >= 0, got {balance_margin}")
+        self.balance_margin = balance_margin
         names = _simulator()[3]
         self.joint_names: tuple[str, ...] = tuple(names)
         self.action_dim = len(names)
@@ -228,8 +267,8 @@ class HumanoidLegLift:
         self.standing = _standing_heights(self.features)
         """Head, left-foot and right-foot heights of the settled standing pose, (3,)."""
 
-    def heights(self, controllers: Array) -> tuple[Array, Array, Array]:
-        """Head, left-foot and right-foot heights over the motion and the hold, (H, T + hold points)."""
+    def trace(self, controllers: Array) -> Trace:
+        """The heights and the support offset over the motion and the hold, (H, T + hold points) each."""
         k = np.asarray(controllers, dtype=np.float64)
         if k.ndim != 3 or k.shape[1:] != (self.action_dim, self.features.shape[1]):
             raise ValueError(
@@ -240,22 +279,24 @@ class HumanoidLegLift:
         chunks = np.array_split(k, min(self.workers, k.shape[0]))
         with ProcessPoolExecutor(max_workers=self.workers) as pool:
             parts = list(pool.map(_chunk_rollout, [(c, self.features, self.hold_points) for c in chunks]))
-        return tuple(np.vstack([p[i] for p in parts]) for i in range(3))
+        return Trace(*(np.vstack(field) for field in zip(*parts, strict=True)))
 
     def rollout(self, controllers: Array) -> Array:
         """Returns (positive) of controllers (H, 17, p), shape (H,)."""
-        return leg_lift_return(self.heights(controllers), self.standing)
+        return leg_lift_return(self.trace(controllers), self.standing, self.balance_margin)
 
     def evaluate(self, controller: Array) -> dict[str, float]:
-        """Regret, return, lowest head height and highest lifts of both feet of one controller."""
-        heights = self.heights(np.asarray(controller, dtype=np.float64)[None])
-        ret = float(leg_lift_return(heights, self.standing)[0])
+        """Regret, return, lowest head height, highest lifts of both feet and the support offset at
+        the end of one controller."""
+        trace = self.trace(np.asarray(controller, dtype=np.float64)[None])
+        ret = float(leg_lift_return(trace, self.standing, self.balance_margin)[0])
         return {
             "regret": MAX_RETURN - ret,
             "return": ret,
-            "head_height_min": float(heights[0].min()),
-            "left_foot_lift_max": float(heights[1].max() - self.standing[1]),
-            "right_foot_lift_max": float(heights[2].max() - self.standing[2]),
+            "head_height_min": float(trace.head.min()),
+            "left_foot_lift_max": float(trace.left_foot.max() - self.standing[1]),
+            "right_foot_lift_max": float(trace.right_foot.max() - self.standing[2]),
+            "support_offset_end": float(trace.support_offset[0, -1]),
         }
 
     def frames(self, controller: Array, height: int = 360, width: int = 480) -> list[NDArray[np.uint8]]:
