@@ -4,8 +4,9 @@ The model is the humanoid of gymnasium's MuJoCo environments (``Humanoid-v5``: 1
 abdomen 3, per leg hip 3 and knee, per arm shoulder 2 and elbow). The paper's NAO in V-REP is not
 available here. Needs the ``mujoco`` extra: ``pip install "groupps[mujoco]"``.
 
-The model is changed in two ways, both because the original cannot stand still under any fixed
-joint targets (measured: holding its initial pose, it falls within 1.5 s): its ball feet are made
+The model is changed in two ways, both because the original does not stand still (measured: holding
+its initial pose it falls within 1.5 s, with every servo gain tried from kp = 0.5 to 10 gear, under
+RK4 and implicitfast): its ball feet are made
 flat 22 x 10 cm boxes (the NAO has flat feet; the humanoid has no ankles, so on balls it can only
 balance by constant feedback), and it starts with its soles on the ground instead of 11 cm above it.
 
