@@ -37,7 +37,7 @@ def _add_common(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--profile", default="default", help="hyperparameter profile: default or paper")
     parser.add_argument("--iterations", type=int, default=100)
     parser.add_argument(
-        "--seeds", type=int, help="runs with seeds 0..N-1 (default 10; 3 for reproduce leglift)"
+        "--seeds", type=int, help="runs with seeds 0..N-1 (default 10; 3 for the leg-lift experiments)"
     )
     parser.add_argument("--workers", type=int, default=min(2, os.cpu_count() or 1), help="processes")
     parser.add_argument(

@@ -64,19 +64,18 @@ def test_rendering_writes_a_non_blank_frame(task):
     assert frames[0].std() > 10  # not a blank image
 
 
-def test_a_three_iteration_leg_lift_reproduction_writes_its_files(tmp_path):
-    out = tmp_path / "leglift"
+@pytest.mark.parametrize("name", ["leglift", "leglift-pose"])
+def test_a_three_iteration_leg_lift_reproduction_writes_its_files(tmp_path, name):
+    out = tmp_path / name
     assert (
-        main(
-            ["reproduce", "leglift", "--seeds", "1", "--iterations", "3", "--workers", "2", "--out", str(out)]
-        )
+        main(["reproduce", name, "--seeds", "1", "--iterations", "3", "--workers", "2", "--out", str(out)])
         == 0
     )
     rows = read_csv(out / "results.csv")
     assert {"regret", "head_height_min", "left_foot_lift_max", "right_foot_lift_max"} <= set(rows[0])
     assert all(np.isfinite(float(r["regret"])) for r in rows)
-    for name in ("summary.csv", "leglift.png", "leglift.pdf", "pose.png", "motion.gif"):
-        assert (out / name).stat().st_size > 0, name
+    for file in ("summary.csv", f"{name}.png", f"{name}.pdf", "pose.png", "motion.gif"):
+        assert (out / file).stat().st_size > 0, file
 
 
 def test_a_longer_hold_extends_the_same_motion():
@@ -114,3 +113,22 @@ def test_the_balance_task_is_registered_with_its_hold_and_margin():
     task = make_task("humanoid-balance")
     assert (task.name, task.hold_points, task.balance_margin) == ("humanoid-balance", 20, 0.03)
     assert task.evaluate(np.zeros((17, 8)))["return"] == pytest.approx(1.0, abs=0.01)  # standing still
+
+
+def test_the_pose_feature_ramps_a_target_pose_in_over_a_second_and_holds_it():
+    task = HumanoidLegLift(features="pose", action_scale=0.3, hold=0.5)
+    assert task.features.shape == (N_POINTS, 1)
+    np.testing.assert_allclose(task.features[:, 0], np.minimum(np.arange(1, N_POINTS + 1) / 10, 1))
+    pose = 0.5 * np.random.default_rng(2).standard_normal((2, 17, 1))
+    unscaled = HumanoidLegLift(features="pose", hold=0.5).trace(0.3 * pose)
+    for a, b in zip(task.trace(pose), unscaled, strict=True):
+        np.testing.assert_array_equal(a, b)
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "message"),
+    [({"features": "fourier"}, "features must be"), ({"action_scale": 0.0}, "action_scale must be")],
+)
+def test_unknown_features_and_bad_scales_are_refused(kwargs, message):
+    with pytest.raises(ValueError, match=message):
+        HumanoidLegLift(**kwargs)

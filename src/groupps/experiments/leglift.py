@@ -21,7 +21,7 @@ def illustrate(out: Path, rows: Sequence[Mapping[str, Any]]) -> list[Path]:
     finals = [r for r in rows if r["grouping"] == "five" and int(r["iteration"]) == last]
     best = min(finals, key=lambda r: float(r["regret"]))
     _, policy = load_run(Path(out) / "runs" / f"groups-five-seed{best['seed']}")
-    frames = [Image.fromarray(f) for f in make_task("humanoid").frames(policy["M"])]
+    frames = [Image.fromarray(f) for f in make_task(best["task"]).frames(policy["M"])]
     pose, gif = io.BytesIO(), io.BytesIO()
     frames[-1].save(pose, format="PNG")
     frames[0].save(gif, format="GIF", save_all=True, append_images=frames[1:], duration=100, loop=0)

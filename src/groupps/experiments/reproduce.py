@@ -40,6 +40,28 @@ class Experiment:
     """Draws extra pictures from the output folder and the result rows, after the runs."""
 
 
+def _leg_lift(title: str, task: str) -> Experiment:
+    """The paper's leg-lift protocol on a humanoid task: 10 new and 10 reused rollouts an iteration,
+    the best 10 used, 3 seeds by default."""
+    return Experiment(
+        title=title,
+        task=task,
+        methods=(
+            (("groups", "five"), "GrouPS, 5 groups (torso, arms, legs)"),
+            (("groups", "one"), "GrouPS, 1 group"),
+            (("pepper", NO_GROUPING), "PePPEr"),
+            (("power", NO_GROUPING), "PoWER"),
+            (("cmaes", NO_GROUPING), "CMA-ES (pycma), no reuse"),
+        ),
+        reference=("groups", "five"),
+        rollouts=10,
+        keep=10,
+        reuse=10,
+        seeds=3,
+        illustrate=leglift.illustrate,
+    )
+
+
 EXPERIMENTS: dict[str, Experiment] = {
     "fig4": Experiment(
         title="Bimanual reaching (paper Fig. 4)",
@@ -55,22 +77,9 @@ EXPERIMENTS: dict[str, Experiment] = {
         ),
         reference=("groups", "four"),
     ),
-    "leglift": Experiment(
-        title="Humanoid lifting its left leg (paper Fig. 7, on MuJoCo)",
-        task="humanoid",
-        methods=(
-            (("groups", "five"), "GrouPS, 5 groups (torso, arms, legs)"),
-            (("groups", "one"), "GrouPS, 1 group"),
-            (("pepper", NO_GROUPING), "PePPEr"),
-            (("power", NO_GROUPING), "PoWER"),
-            (("cmaes", NO_GROUPING), "CMA-ES (pycma), no reuse"),
-        ),
-        reference=("groups", "five"),
-        rollouts=10,
-        keep=10,
-        reuse=10,
-        seeds=3,
-        illustrate=leglift.illustrate,
+    "leglift": _leg_lift("Humanoid lifting its left leg (paper Fig. 7, on MuJoCo)", "humanoid"),
+    "leglift-pose": _leg_lift(
+        "Humanoid lifting its left leg: a held target pose, the mass over the right sole", "humanoid-pose"
     ),
     "fig5": Experiment(
         title="Bimanual reaching, other split points (paper Fig. 5)",

@@ -19,6 +19,9 @@ TASKS: dict[str, Callable[[], Task]] = {
     "bimanual": BimanualReaching,
     "humanoid": _humanoid,
     "humanoid-balance": partial(_humanoid, hold=2.0, balance_margin=0.03, name="humanoid-balance"),
+    "humanoid-pose": partial(
+        _humanoid, hold=2.0, balance_margin=0.03, features="pose", action_scale=0.3, name="humanoid-pose"
+    ),
     **{f"bimanual-{n}": partial(BimanualReaching, n) for n in (12, 25, 50)},
     "synergy": SynergyTask,
     **{
@@ -30,7 +33,8 @@ TASKS: dict[str, Callable[[], Task]] = {
 ``gym:<env id>`` / ``gym-state:<env id>`` for a gymnasium environment with time or state features. ``synergy``
 has 4 groups of 3 relevant dimensions and 4 idle ones (D = 16); ``synergy-<D>`` has 4 groups of D/5
 and D/5 idle ones. ``humanoid-balance`` is the leg lift with a 2 s hold and the centre of mass
-asked to stay within 3 cm of the right sole while the left foot is up."""
+asked to stay within 3 cm of the right sole while the left foot is up; ``humanoid-pose`` is that task
+with the controller a target pose (the ``pose`` feature) at 0.3 rad per unit."""
 
 
 def make_task(name: str) -> Task:

@@ -221,7 +221,12 @@ class HumanoidLegLift:
 
     Parameters
     ----------
-    n_features : Gaussian time bases over the 15 control points
+    n_features : Gaussian time bases over the 15 control points (``features="gaussian"``)
+    features : ``"gaussian"``, the paper's time features; or ``"pose"``, one feature that ramps from
+        0 to 1 over the first second and stays at 1: the controller (17, 1) is then a target pose,
+        reached slowly and held (17 numbers to search instead of 17 p)
+    action_scale : radians of joint target per unit of the controller's output (with the methods'
+        default exploration variance of about 1 per entry, 1 rad is violent for a standing robot)
     workers : processes for rollouts (1: in this process)
     hold : seconds the last targets are held after the motion, in steps of 0.1 s
     balance_margin : if given (m), the return also asks for the centre of mass within this
@@ -241,6 +246,8 @@ class HumanoidLegLift:
         hold: float = HOLD_POINTS * POINT_SECONDS,
         balance_margin: float | None = None,
         name: str = "humanoid",
+        features: str = "gaussian",
+        action_scale: float = 1.0,
     ) -> None:
         self.name = name
         if int(workers) != workers or workers < 1:
@@ -257,9 +264,17 @@ class HumanoidLegLift:
         names = _simulator()[3]
         self.joint_names: tuple[str, ...] = tuple(names)
         self.action_dim = len(names)
-        self.features: Array = gaussian_time_features(
-            N_POINTS, np.linspace(1, N_POINTS, n_features), N_POINTS / n_features
-        )
+        if features == "gaussian":
+            self.features: Array = gaussian_time_features(
+                N_POINTS, np.linspace(1, N_POINTS, n_features), N_POINTS / n_features
+            )
+        elif features == "pose":
+            self.features = np.minimum(np.arange(1, N_POINTS + 1) * POINT_SECONDS, 1.0)[:, None]
+        else:
+            raise ValueError(f"features must be 'gaussian' or 'pose', got {features!r}")
+        if not (np.isfinite(action_scale) and action_scale > 0):
+            raise ValueError(f"action_scale must be finite and > 0, got {action_scale}")
+        self.action_scale = float(action_scale)
         index = {n: i for i, n in enumerate(names)}
         self.groupings = {
             "five": Grouping.from_lists([[index[j] for j in joints] for joints in GROUPS.values()], "five"),
@@ -275,6 +290,7 @@ class HumanoidLegLift:
             raise ValueError(
                 f"controllers must have shape (H, {self.action_dim}, {self.features.shape[1]}), got {k.shape}"
             )
+        k = k * self.action_scale
         if self.workers == 1 or k.shape[0] < 2:
             return _simulate(k, self.features, self.hold_points)[0]
         chunks = np.array_split(k, min(self.workers, k.shape[0]))
@@ -303,6 +319,6 @@ class HumanoidLegLift:
     def frames(self, controller: Array, height: int = 360, width: int = 480) -> list[NDArray[np.uint8]]:
         """RGB frames (offscreen, ``MUJOCO_GL=egl`` by default) of the controller at every point of
         the motion and the hold."""
-        controllers = np.asarray(controller, dtype=np.float64)[None]
+        controllers = self.action_scale * np.asarray(controller, dtype=np.float64)[None]
         _, frames = _simulate(controllers, self.features, self.hold_points, (height, width))
         return frames
