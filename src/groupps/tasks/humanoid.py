@@ -36,8 +36,8 @@ mass from the right sole's centre at the end.
 
 ``balance_margin`` (the registry's ``humanoid-balance``: 3 cm, with a 2 s hold) multiplies every
 point by ``exp(-20 max(0, d_t - margin) min(1, lift_t / 0.05))``, d_t that distance: with the left
-foot up the centre of mass must be over the right sole. Without it, the best poses found tip over
-slowly after the hold, whatever its length; with it, poses are found that stand.
+foot up the centre of mass must be over the right sole, so that a pose that will tip over is paid
+less while it still stands.
 """
 
 from __future__ import annotations
@@ -235,7 +235,6 @@ class HumanoidLegLift:
     name : the registry name
     """
 
-    name = "humanoid"
     metric = "regret"
     extra_metrics = ("head_height_min", "left_foot_lift_max", "right_foot_lift_max", "support_offset_end")
 
