@@ -3,12 +3,13 @@
     python scripts/leglift_static_search.py [--seeds 2] [--iterations 150] [--hold 1] [--balance-margin M]
                                             [--render DIR]
 
-Searches 17 numbers instead of the protocol's 17 x 8: one joint-target offset per joint, ramped in
-linearly over the first second and then held (a quasi-static motion), with pycma (population 16,
-sigma 0.3 rad) on the task's own return. For each seed it prints the best controller's return and
-heights, and then simulates it for 4 s more at its last targets to see whether the pose stands or
-only tips over slowly. Writes ``scripts/results/leglift_static_search.json`` (or
-``..._hold<H>_margin<M>.json`` with other settings). Needs the mujoco extra.
+Searches 17 numbers instead of the protocol's 17 x 8: the task's ``pose`` policy class, one
+joint-target offset per joint, ramped in linearly over the first second and then held (a
+quasi-static motion), with pycma (population 16, sigma 0.3 rad) on the task's own return. For each
+seed it prints the best controller's return and heights, and then simulates it for 4 s more at its
+last targets to see whether the pose stands or only tips over slowly. Writes
+``scripts/results/leglift_static_search.json`` (or ``..._hold<H>_margin<M>.json`` with other
+settings). Needs the mujoco extra.
 """
 
 from __future__ import annotations
@@ -20,29 +21,22 @@ from pathlib import Path
 import cma
 import numpy as np
 
-from groupps.tasks.humanoid import N_POINTS, POINT_SECONDS, HumanoidLegLift
+from groupps.tasks.humanoid import POINT_SECONDS, HumanoidLegLift
 
 RESULTS = Path(__file__).parent / "results" / "leglift_static_search.json"
-
-
-def ramp_controllers(task: HumanoidLegLift, offsets: np.ndarray) -> np.ndarray:
-    """Controllers (H, 17, p) whose targets approach ``offsets`` (H, 17) linearly over 1 s, then hold."""
-    ramp = np.clip(np.arange(1, N_POINTS + 1) / 10.0, 0.0, 1.0)
-    weights = np.linalg.lstsq(task.features, ramp, rcond=None)[0]  # (p,)
-    return offsets[:, :, None] * weights
 
 
 def search(
     seed: int, iterations: int, hold: float, balance_margin: float | None, render: Path | None = None
 ) -> dict[str, object]:
-    task = HumanoidLegLift(hold=hold, balance_margin=balance_margin)
+    task = HumanoidLegLift(features="pose", hold=hold, balance_margin=balance_margin)
     es = cma.CMAEvolutionStrategy(
         np.zeros(task.action_dim), 0.3, {"popsize": 16, "seed": seed + 1, "verbose": -9}
     )
     for _ in range(iterations):
-        offsets = np.array(es.ask())
-        es.tell(list(offsets), list(-task.rollout(ramp_controllers(task, offsets))))
-    best = ramp_controllers(task, es.result.xbest[None])[0]
+        poses = np.array(es.ask())
+        es.tell(list(poses), list(-task.rollout(poses[:, :, None])))
+    best = es.result.xbest[:, None]  # (17, 1): the target pose
     result: dict[str, object] = {
         "seed": seed,
         "hold": hold,
@@ -54,7 +48,7 @@ def search(
         from PIL import Image
 
         Image.fromarray(task.frames(best)[-1]).save(render / f"leglift-static-seed{seed}.png")
-    longer = HumanoidLegLift(hold=task.hold_points * POINT_SECONDS + 4.0).trace(best[None])  # the same motion
+    longer = HumanoidLegLift(features="pose", hold=task.hold_points * POINT_SECONDS + 4.0).trace(best[None])
     result["head_height_after_4s_more"] = float(longer.head[0, -1])
     result["left_foot_lift_after_4s_more"] = float(longer.left_foot[0, -1] - task.standing[1])
     return result
