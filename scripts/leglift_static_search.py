@@ -1,13 +1,14 @@
-"""Is a held one-leg stance within reach of the humanoid task? (run on demand, not a test)
+"""Is a held one-leg stance within reach of the humanoid task's first version? (run on demand)
 
     python scripts/leglift_static_search.py [--seeds 2] [--iterations 150] [--hold 1] [--balance-margin M]
                                             [--render DIR]
 
-Searches 17 numbers instead of the protocol's 17 x 8: the task's ``pose`` policy class, one
-joint-target offset per joint, ramped in linearly over the first second and then held (a
-quasi-static motion), with pycma (population 16, sigma 0.3 rad) on the task's own return. For each
-seed it prints the best controller's return and heights, and then simulates it for 4 s more at its
-last targets to see whether the pose stands or only tips over slowly. Writes
+On the first version's 22 x 10 cm soles (``SMALL_FOOT_SIZE``, 1 rad per unit), where the paper's
+protocol found no lasting lift, searches 17 numbers instead of the protocol's 17 x 8: the task's
+``pose`` policy class, one joint-target offset per joint, ramped in linearly over the first second
+and then held (a quasi-static motion), with pycma (population 16, sigma 0.3 rad) on the task's own
+return. For each seed it prints the best controller's return and heights, and then simulates it for
+4 s more at its last targets to see whether the pose stands or only tips over slowly. Writes
 ``scripts/results/leglift_static_search.json`` (or ``..._hold<H>_margin<M>.json`` with other
 settings). Needs the mujoco extra.
 """
@@ -21,7 +22,7 @@ from pathlib import Path
 import cma
 import numpy as np
 
-from groupps.tasks.humanoid import POINT_SECONDS, HumanoidLegLift
+from groupps.tasks.humanoid import POINT_SECONDS, SMALL_FOOT_SIZE, HumanoidLegLift
 
 RESULTS = Path(__file__).parent / "results" / "leglift_static_search.json"
 
@@ -29,7 +30,8 @@ RESULTS = Path(__file__).parent / "results" / "leglift_static_search.json"
 def search(
     seed: int, iterations: int, hold: float, balance_margin: float | None, render: Path | None = None
 ) -> dict[str, object]:
-    task = HumanoidLegLift(features="pose", hold=hold, balance_margin=balance_margin)
+    settings = {"features": "pose", "foot_size": SMALL_FOOT_SIZE, "action_scale": 1.0}
+    task = HumanoidLegLift(hold=hold, balance_margin=balance_margin, **settings)
     es = cma.CMAEvolutionStrategy(
         np.zeros(task.action_dim), 0.3, {"popsize": 16, "seed": seed + 1, "verbose": -9}
     )
@@ -48,7 +50,7 @@ def search(
         from PIL import Image
 
         Image.fromarray(task.frames(best)[-1]).save(render / f"leglift-static-seed{seed}.png")
-    longer = HumanoidLegLift(features="pose", hold=task.hold_points * POINT_SECONDS + 4.0).trace(best[None])
+    longer = HumanoidLegLift(hold=task.hold_points * POINT_SECONDS + 4.0, **settings).trace(best[None])
     result["head_height_after_4s_more"] = float(longer.head[0, -1])
     result["left_foot_lift_after_4s_more"] = float(longer.left_foot[0, -1] - task.standing[1])
     return result
@@ -60,7 +62,7 @@ def main() -> None:
     )
     parser.add_argument("--seeds", type=int, default=2)
     parser.add_argument("--iterations", type=int, default=150)
-    parser.add_argument("--hold", type=float, default=1.0, help="seconds (the task's default: 1)")
+    parser.add_argument("--hold", type=float, default=1.0, help="seconds (the first version's: 1)")
     parser.add_argument("--balance-margin", type=float, default=None, help="m (the task's default: none)")
     parser.add_argument("--render", type=Path, default=None, help="folder for each seed's final pose (PNG)")
     args = parser.parse_args()

@@ -8,7 +8,21 @@ pytest.importorskip("gymnasium")
 
 from groupps.cli import main
 from groupps.experiments.store import read_csv
-from groupps.tasks.humanoid import HOLD_POINTS, MAX_RETURN, N_POINTS, HumanoidLegLift, Trace, leg_lift_return
+from groupps.tasks import make_task
+from groupps.tasks.humanoid import (
+    FOOT_SIZE,
+    HOLD_POINTS,
+    MAX_RETURN,
+    N_POINTS,
+    SMALL_FOOT_SIZE,
+    HumanoidLegLift,
+    Trace,
+    _lowest_point,
+    _simulator,
+    leg_lift_return,
+)
+
+P = 4  # the default number of time features
 
 
 @pytest.fixture(scope="module")
@@ -17,7 +31,7 @@ def task():
 
 
 def test_model_loads_with_the_five_groups(task):
-    assert task.action_dim == 17 and task.features.shape == (15, 8)
+    assert task.action_dim == 17 and task.features.shape == (15, P)
     assert [len(g) for g in task.groupings["five"].groups] == [3, 3, 3, 4, 4]
     names = task.joint_names
     assert [names[d] for d in task.groupings["five"].groups[3]] == [
@@ -29,7 +43,7 @@ def test_model_loads_with_the_five_groups(task):
 
 
 def test_zero_policy_stands_through_the_motion_and_the_hold(task):
-    heads, lefts, rights, _ = task.trace(np.zeros((1, 17, 8)))
+    heads, lefts, rights, _ = task.trace(np.zeros((1, 17, P)))
     assert heads.shape == (1, N_POINTS + HOLD_POINTS)
     assert np.all(np.abs(heads - task.standing[0]) < 0.02)  # the ball-footed original falls in 1.5 s
     assert np.all(np.abs(lefts - task.standing[1]) < 0.01)
@@ -52,19 +66,19 @@ def test_a_raised_left_foot_beats_standing_and_falling_or_jumping_do_not_pay():
 
 
 def test_simulated_returns_match_the_formula_and_parallel_rollouts_the_serial_ones(task):
-    k = 0.2 * np.random.default_rng(0).standard_normal((4, 17, 8))
+    k = 0.2 * np.random.default_rng(0).standard_normal((4, 17, P))
     np.testing.assert_allclose(task.rollout(k), leg_lift_return(task.trace(k), task.standing))
     parallel = HumanoidLegLift(workers=2)
     np.testing.assert_array_equal(parallel.rollout(k), task.rollout(k))
 
 
 def test_rendering_writes_a_non_blank_frame(task):
-    frames = task.frames(np.zeros((17, 8)), height=120, width=160)
+    frames = task.frames(np.zeros((17, P)), height=120, width=160)
     assert len(frames) == N_POINTS + HOLD_POINTS and frames[0].shape == (120, 160, 3)
     assert frames[0].std() > 10  # not a blank image
 
 
-@pytest.mark.parametrize("name", ["leglift", "leglift-pose"])
+@pytest.mark.parametrize("name", ["leglift", "leglift-small-feet"])
 def test_a_three_iteration_leg_lift_reproduction_writes_its_files(tmp_path, name):
     out = tmp_path / name
     assert (
@@ -79,7 +93,7 @@ def test_a_three_iteration_leg_lift_reproduction_writes_its_files(tmp_path, name
 
 
 def test_a_longer_hold_extends_the_same_motion():
-    k = 0.2 * np.random.default_rng(1).standard_normal((2, 17, 8))
+    k = 0.2 * np.random.default_rng(1).standard_normal((2, 17, P))
     short, longer = HumanoidLegLift(hold=0.0).trace(k), HumanoidLegLift(hold=0.5).trace(k)
     assert short[0].shape == (2, N_POINTS) and longer[0].shape == (2, N_POINTS + 5)
     for a, b in zip(short, longer, strict=True):
@@ -103,16 +117,27 @@ def test_the_balance_margin_only_costs_a_lift_with_the_centre_of_mass_off_the_so
 
 
 def test_the_standing_robot_has_its_centre_of_mass_between_the_feet(task):
-    offsets = task.trace(np.zeros((1, 17, 8))).support_offset
-    assert np.all((offsets > 0.05) & (offsets < 0.15))  # about half the 0.2 m between the soles
+    offsets = task.trace(np.zeros((1, 17, P))).support_offset
+    # just outside the sole's inner edge (1 cm), like the NAO's (0.5 cm)
+    assert np.all((offsets > FOOT_SIZE[1] / 2) & (offsets < FOOT_SIZE[1] / 2 + 0.02))
 
 
-def test_the_balance_task_is_registered_with_its_hold_and_margin():
-    from groupps.tasks import make_task
-
-    task = make_task("humanoid-balance")
-    assert (task.name, task.hold_points, task.balance_margin) == ("humanoid-balance", 20, 0.03)
+def test_the_first_version_is_registered_with_its_small_feet_and_settings():
+    task = make_task("humanoid-small-feet")
+    assert (task.name, task.foot_size, task.hold_points) == ("humanoid-small-feet", SMALL_FOOT_SIZE, 10)
+    assert (task.features.shape, task.action_scale) == ((N_POINTS, 8), 1.0)
     assert task.evaluate(np.zeros((17, 8)))["return"] == pytest.approx(1.0, abs=0.01)  # standing still
+
+
+@pytest.mark.parametrize("size", [FOOT_SIZE, SMALL_FOOT_SIZE])
+def test_the_soles_have_the_asked_size_and_rest_on_the_ground(size):
+    mujoco, model, data, *_ = _simulator(size)
+    mujoco.mj_resetData(model, data)
+    mujoco.mj_forward(model, data)
+    for side in ("left", "right"):
+        geom = model.geom(f"{side}_foot").id
+        np.testing.assert_allclose(model.geom_size[geom, :2], np.array(size) / 2)
+        assert data.geom_xpos[geom, 2] - model.geom_size[geom, 2] == pytest.approx(0.0, abs=1e-9)
 
 
 def test_the_pose_feature_ramps_a_target_pose_in_over_a_second_and_holds_it():
@@ -120,15 +145,37 @@ def test_the_pose_feature_ramps_a_target_pose_in_over_a_second_and_holds_it():
     assert task.features.shape == (N_POINTS, 1)
     np.testing.assert_allclose(task.features[:, 0], np.minimum(np.arange(1, N_POINTS + 1) / 10, 1))
     pose = 0.5 * np.random.default_rng(2).standard_normal((2, 17, 1))
-    unscaled = HumanoidLegLift(features="pose", hold=0.5).trace(0.3 * pose)
+    unscaled = HumanoidLegLift(features="pose", action_scale=1.0, hold=0.5).trace(0.3 * pose)
     for a, b in zip(task.trace(pose), unscaled, strict=True):
         np.testing.assert_array_equal(a, b)
 
 
 @pytest.mark.parametrize(
     ("kwargs", "message"),
-    [({"features": "fourier"}, "features must be"), ({"action_scale": 0.0}, "action_scale must be")],
+    [
+        ({"features": "fourier"}, "features must be"),
+        ({"action_scale": 0.0}, "action_scale must be"),
+        ({"foot_size": (0.3, -0.1)}, "foot_size must be"),
+        ({"foot_size": (0.3,)}, "foot_size must be"),
+        ({"foot_size": (0.3, 0.2)}, "would overlap"),
+    ],
 )
 def test_unknown_features_and_bad_scales_are_refused(kwargs, message):
     with pytest.raises(ValueError, match=message):
         HumanoidLegLift(**kwargs)
+
+
+def test_the_lowest_point_of_a_tilted_sole_is_its_lowest_corner():
+    mujoco, model, data, _, _, (left, _), _ = _simulator(FOOT_SIZE)
+    mujoco.mj_resetData(model, data)
+    mujoco.mj_forward(model, data)
+    rotation = np.empty(9)
+    mujoco.mju_euler2Quat(quat := np.empty(4), np.array([0.1, -0.3, 0.2]), "xyz")
+    mujoco.mju_quat2Mat(rotation, quat)
+    data.geom_xmat[left] = rotation
+    data.geom_xpos[left] = [0.1, 0.2, 0.3]
+    signs = np.array(np.meshgrid([-1, 1], [-1, 1], [-1, 1])).reshape(3, -1)  # the 8 corners
+    half = model.geom_size[left][:, None]
+    corners = data.geom_xpos[left][:, None] + rotation.reshape(3, 3) @ (signs * half)
+    assert _lowest_point(model, data, left) == pytest.approx(corners[2].min())
+    assert _lowest_point(model, data, left) < 0.3 - FOOT_SIZE[0] / 2 * np.sin(0.3) + 1e-9  # tilted onto a toe

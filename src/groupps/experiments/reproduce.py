@@ -78,8 +78,8 @@ EXPERIMENTS: dict[str, Experiment] = {
         reference=("groups", "four"),
     ),
     "leglift": _leg_lift("Humanoid lifting its left leg (paper Fig. 7, on MuJoCo)", "humanoid"),
-    "leglift-pose": _leg_lift(
-        "Humanoid lifting its left leg: a held target pose, the mass over the right sole", "humanoid-pose"
+    "leglift-small-feet": _leg_lift(
+        "Humanoid lifting its left leg, the first version: 22 x 10 cm soles", "humanoid-small-feet"
     ),
     "fig5": Experiment(
         title="Bimanual reaching, other split points (paper Fig. 5)",

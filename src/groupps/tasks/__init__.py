@@ -9,19 +9,16 @@ from groupps.tasks.bimanual import BimanualReaching
 from groupps.tasks.synergy import SynergyTask
 
 
-def _humanoid(**kwargs) -> Task:
-    from groupps.tasks.humanoid import HumanoidLegLift  # MuJoCo is an optional extra
+def _humanoid(small_feet: bool = False, **kwargs) -> Task:
+    from groupps.tasks.humanoid import FIRST_VERSION, HumanoidLegLift  # MuJoCo is an optional extra
 
-    return HumanoidLegLift(**kwargs)
+    return HumanoidLegLift(**(FIRST_VERSION if small_feet else {}), **kwargs)
 
 
 TASKS: dict[str, Callable[[], Task]] = {
     "bimanual": BimanualReaching,
     "humanoid": _humanoid,
-    "humanoid-balance": partial(_humanoid, hold=2.0, balance_margin=0.03, name="humanoid-balance"),
-    "humanoid-pose": partial(
-        _humanoid, hold=2.0, balance_margin=0.03, features="pose", action_scale=0.3, name="humanoid-pose"
-    ),
+    "humanoid-small-feet": partial(_humanoid, small_feet=True, name="humanoid-small-feet"),
     **{f"bimanual-{n}": partial(BimanualReaching, n) for n in (12, 25, 50)},
     "synergy": SynergyTask,
     **{
@@ -32,9 +29,8 @@ TASKS: dict[str, Callable[[], Task]] = {
 """Registry names -> task factories; ``bimanual-<n>`` for any n >= 2 is accepted too, and
 ``gym:<env id>`` / ``gym-state:<env id>`` for a gymnasium environment with time or state features. ``synergy``
 has 4 groups of 3 relevant dimensions and 4 idle ones (D = 16); ``synergy-<D>`` has 4 groups of D/5
-and D/5 idle ones. ``humanoid-balance`` is the leg lift with a 2 s hold and the centre of mass
-asked to stay within 3 cm of the right sole while the left foot is up; ``humanoid-pose`` is that task
-with the controller a target pose (the ``pose`` feature) at 0.3 rad per unit."""
+and D/5 idle ones. ``humanoid-small-feet`` is the leg lift as its first versions had it (22 x 10 cm
+soles, 8 time features, 1 rad per unit, a 1 s hold), on which no method lifts the leg and stays up."""
 
 
 def make_task(name: str) -> Task:
