@@ -40,15 +40,15 @@ both ways and the right foot to the ground because a first version, which only p
 head, was gamed: rolling onto the back or jumping also lifts the left foot; and the soles' lowest
 corners count, not the feet's origins, because on 30 cm soles tilting the left foot onto its toe or
 heel raises its origin (measured: 9 of the first 25 runs on these feet ended with it 4 to 13 cm up
-and the sole still touching the ground). The
-reported metric is ``regret = 5 - R`` of the noise-free policy (lower is better), with the lowest
-head height, the highest lifts of both soles over the motion and the hold, the left sole's lift at
-the end of the hold, and the horizontal distance of the centre of mass from the right sole's centre
-at the end.
+and the sole still touching the ground). The reported metric is ``regret = 5 - R`` of the noise-free
+policy (lower is better), with the lowest head height, the highest lifts of both soles over the
+motion and the hold, the left sole's lift at the end of the hold, and the horizontal distance of the
+centre of mass from the right sole's centre at the end.
 
-``balance_margin`` (off by default) multiplies every point by ``exp(-20 max(0, d_t - margin) min(1,
-lift_t / 0.05))``, d_t that distance: with the left foot up the centre of mass must be over the
-right sole, so that a pose that will tip over is paid less while it still stands.
+``balance_margin`` (off by default) multiplies every point by
+``exp(-20 max(0, d_t - margin) min(1, lift_t / 0.05))``, d_t that distance: with the left foot up
+the centre of mass must be over the right sole, so that a pose that will tip over is paid less
+while it still stands.
 """
 
 from __future__ import annotations
