@@ -34,7 +34,7 @@ point of the zero policy)::
 
     R = 1/N sum_t exp(-5 |h_t - h0|) exp(-5 max(0, g_t - g0)) (1 + 10 min(max(0, f_t - f0), 0.4))
 
-so R is in (0, 5]: 1 for standing still, 5 for standing on the right foot with the left foot 0.4 m
+so R is in (0, 5]: 1 for standing still, 5 for standing on the right foot with the left sole 0.4 m
 up, and about exp(-5) per step once the head has moved by a metre. The head is held to its height
 both ways and the right foot to the ground because a first version, which only penalised a lower
 head, was gamed: rolling onto the back or jumping also lifts the left foot; and the soles' lowest
@@ -221,7 +221,8 @@ def _simulate(
 
 
 def _standing_heights(features: Array, foot_size: tuple[float, float]) -> Array:
-    """Head, left-foot and right-foot heights at the first control point of the zero policy, (3,)."""
+    """Heights of the head and of the left and right soles' lowest corners at the first control point
+    of the zero policy, (3,)."""
     trace, _ = _simulate(np.zeros((1, len(GROUPS_ORDER), features.shape[1])), features, 0, foot_size)
     return np.array([trace.head[0, 0], trace.left_foot[0, 0], trace.right_foot[0, 0]])
 
