@@ -9,7 +9,7 @@ from groupps.experiments.store import read_csv
 TINY = ["--iterations", "3", "--rollouts", "10", "--keep", "5", "--seeds", "2"]
 COLUMNS = [
     "task", "algorithm", "grouping", "profile", "seed", "iteration", "rollouts",
-    "summed_distance", "policy_return", "mean_return",
+    "summed_distance", "policy_return", "mean_return", "exploration_rms",
 ]  # fmt: skip
 
 
@@ -24,6 +24,7 @@ def test_run_writes_results_and_policies(tmp_path):
     assert [int(r["rollouts"]) for r in first] == [0, 10, 20, 30]
     assert float(first[0]["summed_distance"]) == pytest.approx(216.996, abs=1e-3)
     assert first[0]["mean_return"] == "" and float(first[1]["mean_return"]) > 0
+    assert first[0]["exploration_rms"] == "" and float(first[1]["exploration_rms"]) > 0
     policy = np.load(out / "runs" / "groups-arms-seed1" / "policy.npz")
     assert policy["M"].shape == (12, 11) and policy["W"].shape == (12, 6)
     assert policy["tau"].shape == (2,) and policy["alpha"].shape == (2, 6)
@@ -72,3 +73,12 @@ def test_bad_input_is_an_error_and_writes_nothing(tmp_path, capsys, args, messag
     err = " ".join(capsys.readouterr().err.split())  # rich wraps long lines
     assert re.search(message, err), err
     assert not out.exists()
+
+
+def test_the_exploration_column_is_the_spread_the_method_samples_with(tmp_path):
+    # PoWER samples every controller entry with its static variance (0.35 in the default profile)
+    assert main(["run", *TINY, "--algorithm", "power", "--out", str(tmp_path)]) == 0
+    rows = read_csv(tmp_path / "results.csv")
+    spreads = [float(r["exploration_rms"]) for r in rows if r["iteration"] != "0"]
+    assert len(spreads) == 2 * 3
+    np.testing.assert_allclose(spreads, np.sqrt(0.35), rtol=0.06)  # 10 x 12 x 11 samples each

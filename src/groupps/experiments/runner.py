@@ -103,7 +103,8 @@ class RunSpec:
 
 def columns(task: Task) -> tuple[str, ...]:
     """The result columns of a task's runs: its metric and any ``extra_metrics`` it reports."""
-    return (*BASE_COLUMNS, task.metric, *getattr(task, "extra_metrics", ()), "policy_return", "mean_return")
+    extra = getattr(task, "extra_metrics", ())
+    return (*BASE_COLUMNS, task.metric, *extra, "policy_return", "mean_return", "exploration_rms")
 
 
 @dataclass(frozen=True)
@@ -129,7 +130,9 @@ def run(
     """Run one spec: ``iterations`` rounds of ask, rollout, tell.
 
     Row i describes the policy after i updates: its noise-free metric and return, the rollouts used
-    so far, and ``mean_return``, the mean return of the batch that produced update i (empty at 0).
+    so far, and, of the batch of new rollouts that produced update i (empty at 0), ``mean_return``,
+    their mean return, and ``exploration_rms``, the root mean square over all entries of the
+    controllers' deviations from the mean they were drawn around (how widely the method explores).
     With ``checkpoint_path``, the run is saved there every ``checkpoint_every`` iterations, and a
     checkpoint already there (of the same spec) is continued instead of starting again.
     """
@@ -148,7 +151,7 @@ def run(
         reuse_rng = np.random.default_rng(np.random.SeedSequence([spec.seed, 2]))
         previous = None  # the last iteration's (controllers, returns), for reuse
 
-    def row(iteration: int, mean_return: float | str) -> dict[str, Any]:
+    def row(iteration: int, mean_return: float | str, exploration_rms: float | str) -> dict[str, Any]:
         metrics = task.evaluate(optimizer.mean)
         return {
             **{k: v for k, v in asdict(spec).items() if k in BASE_COLUMNS},
@@ -158,12 +161,14 @@ def run(
             **{name: metrics[name] for name in getattr(task, "extra_metrics", ())},
             "policy_return": metrics["return"],
             "mean_return": mean_return,
+            "exploration_rms": exploration_rms,
         }
 
     if not rows:
-        rows.append(row(0, ""))
+        rows.append(row(0, "", ""))
     for iteration in range(len(rows), spec.iterations + 1):
         controllers = optimizer.ask()
+        exploration = float(np.sqrt(np.mean((controllers - optimizer.mean) ** 2)))
         if getattr(task, "state_features", False):  # the task hands back the features it saw
             returns, seen = task.rollout(controllers)
         else:
@@ -177,7 +182,7 @@ def run(
             )
         optimizer.tell(told[0], told[1], features=told[2])
         previous = told
-        rows.append(row(iteration, float(returns.mean())))
+        rows.append(row(iteration, float(returns.mean()), exploration))
         if checkpoint_path is not None and iteration % checkpoint_every == 0 and iteration < spec.iterations:
             state = {
                 "spec": spec,
