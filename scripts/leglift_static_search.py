@@ -3,7 +3,7 @@
     python scripts/leglift_static_search.py [--seeds 2] [--iterations 150] [--hold 1] [--balance-margin M]
                                             [--render DIR]
 
-On the first version's 22 x 10 cm soles (``SMALL_FOOT_SIZE``, 1 rad per unit), where the paper's
+On the first version's 22 x 10 cm soles (``FIRST_VERSION``: 1 rad per unit), where the paper's
 protocol found no lasting lift, searches 17 numbers instead of the protocol's 17 x 8: the task's
 ``pose`` policy class, one joint-target offset per joint, ramped in linearly over the first second
 and then held (a quasi-static motion), with pycma (population 16, sigma 0.3 rad) on the task's own
@@ -22,7 +22,7 @@ from pathlib import Path
 import cma
 import numpy as np
 
-from groupps.tasks.humanoid import POINT_SECONDS, SMALL_FOOT_SIZE, HumanoidLegLift
+from groupps.tasks.humanoid import FIRST_VERSION, POINT_SECONDS, HumanoidLegLift
 
 RESULTS = Path(__file__).parent / "results" / "leglift_static_search.json"
 
@@ -30,8 +30,8 @@ RESULTS = Path(__file__).parent / "results" / "leglift_static_search.json"
 def search(
     seed: int, iterations: int, hold: float, balance_margin: float | None, render: Path | None = None
 ) -> dict[str, object]:
-    settings = {"features": "pose", "foot_size": SMALL_FOOT_SIZE, "action_scale": 1.0}
-    task = HumanoidLegLift(hold=hold, balance_margin=balance_margin, **settings)
+    settings = {**FIRST_VERSION, "features": "pose"}
+    task = HumanoidLegLift(**{**settings, "hold": hold}, balance_margin=balance_margin)
     es = cma.CMAEvolutionStrategy(
         np.zeros(task.action_dim), 0.3, {"popsize": 16, "seed": seed + 1, "verbose": -9}
     )
@@ -50,7 +50,7 @@ def search(
         from PIL import Image
 
         Image.fromarray(task.frames(best)[-1]).save(render / f"leglift-static-seed{seed}.png")
-    longer = HumanoidLegLift(hold=task.hold_points * POINT_SECONDS + 4.0, **settings).trace(best[None])
+    longer = HumanoidLegLift(**{**settings, "hold": task.hold_points * POINT_SECONDS + 4.0}).trace(best[None])
     result["head_height_after_4s_more"] = float(longer.head[0, -1])
     result["left_foot_lift_after_4s_more"] = float(longer.left_foot[0, -1] - task.standing[1])
     return result
