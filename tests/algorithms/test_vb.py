@@ -174,33 +174,39 @@ def test_gamma_kl_matches_monte_carlo():
 
 def test_recovers_which_factors_are_active_in_which_groups():
     """Data from a W with a factor shared by groups 0 and 1, one specific to group 2 and one shared by
-    all; the fit with K = 6 keeps three factors with exactly those activity patterns.
+    all (60 rollouts of 10 steps, noise as strong as a factor); the fit with K = 6 keeps three factors.
 
-    Mean-field VB prunes surplus factors slowly (two of six seeds of this problem still carry a
-    split factor after 2000 sweeps), so this checks one seed that has converged."""
-    rng = np.random.default_rng(0)
+    With the rotation step (the default) every seed converges within 200 sweeps, where without it two
+    of these six still carried a split factor after 2000. Two seeds (1 and 3) converge to a local
+    optimum that mixes the two shared factors (a piece of 0.12 to 0.14 of the largest scale in the
+    wrong group; the same after 2000 sweeps at tol 1e-8), so the check is 4 of 6."""
     groups = [[0, 1, 2, 3], [4, 5, 6, 7], [8, 9, 10, 11]]
     true_patterns = [(1, 1, 0), (0, 0, 1), (1, 1, 1)]
-    w_true = np.zeros((12, 3))
-    for k, pattern in enumerate(true_patterns):
-        for m, active in enumerate(pattern):
-            if active:
-                w_true[groups[m], k] = rng.choice([-1, 1], size=4) * rng.uniform(1.0, 2.0, size=4)
     n, t = 60, 10
     phi = gaussian_time_features(t, np.linspace(0, 11, 4), 2.0)
     s = np.einsum("tp,tp->t", phi, phi)
-    z = rng.standard_normal((n, t, 3)) * np.sqrt(s)[:, None]
-    m_true = rng.standard_normal((12, 4))
-    actions = z @ w_true.T + phi @ m_true.T + np.sqrt(s)[:, None] * rng.standard_normal((n, t, 12))
-    post = vb.fit_group_factor_analysis(
-        actions, phi, np.ones(n), groups, latent_dim=6, a_alpha=1e-3, b_alpha=1e-3, max_sweeps=2000, tol=1e-9
-    )
-    assert len(post.elbo) < 2000  # converged
-    scale = post.alpha_mean**-0.5  # (G, K): prior std of W's entries in group m, factor k
-    active = scale > 0.1 * scale.max()
-    found = sorted(tuple(int(a) for a in col) for col in active.T if col.any())
-    assert found == sorted(true_patterns)
-    assert np.all(np.diff(post.elbo) >= -1e-9 * np.abs(post.elbo[1:]))
+    recovered = 0
+    for seed in range(6):
+        rng = np.random.default_rng(seed)
+        w_true = np.zeros((12, 3))
+        for k, pattern in enumerate(true_patterns):
+            for m, active in enumerate(pattern):
+                if active:
+                    w_true[groups[m], k] = rng.choice([-1, 1], size=4) * rng.uniform(1.0, 2.0, size=4)
+        z = rng.standard_normal((n, t, 3)) * np.sqrt(s)[:, None]
+        m_true = rng.standard_normal((12, 4))
+        actions = z @ w_true.T + phi @ m_true.T + np.sqrt(s)[:, None] * rng.standard_normal((n, t, 12))
+        post = vb.fit_group_factor_analysis(
+            actions, phi, np.ones(n), groups, latent_dim=6, a_alpha=1e-3, b_alpha=1e-3, max_sweeps=200
+        )
+        assert post.converged
+        assert np.all(np.diff(post.elbo) >= -1e-9 * np.abs(post.elbo[1:]))
+        scale = post.alpha_mean**-0.5  # (G, K): prior std of W's entries in group m, factor k
+        active = scale > 0.1 * scale.max()
+        recovered += sorted(tuple(int(a) for a in col) for col in active.T if col.any()) == sorted(
+            true_patterns
+        )
+    assert recovered >= 4
 
 
 @pytest.mark.parametrize(

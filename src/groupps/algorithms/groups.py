@@ -31,6 +31,7 @@ PROFILES: dict[str, dict[str, Any]] = {
         inner_iterations=20,
         tol=None,
         weight_total="one",
+        rotation=False,
     ),
     "default": dict(
         latent_dim=6,
@@ -44,9 +45,12 @@ PROFILES: dict[str, dict[str, Any]] = {
         inner_iterations=20,
         tol=1e-6,
         weight_total="kept",
+        rotation=False,
     ),
 }
-"""Hyperparameter sets: ``paper`` as published; ``default`` as chosen here (see the README)."""
+PROFILES["rotation"] = {**PROFILES["default"], "rotation": True}
+"""Hyperparameter sets: ``paper`` as published; ``default`` as chosen here (see the README);
+``rotation``, the default with the rotation step in every VB sweep."""
 
 
 def profile(name: str) -> dict[str, Any]:
@@ -80,6 +84,8 @@ class GrouPS(Optimizer):
     tol : stop the sweeps when the ELBO rises by at most ``tol * max(1, |ELBO|)``; None runs all
     weight_total : ``"one"``: weights of the kept rollouts sum to 1 (paper Eq. 27);
         ``"kept"``: each kept rollout counts as a full observation
+    rotation : run the rotation step in every VB sweep (:func:`~groupps.algorithms.vb.rotate`):
+        the ARD then prunes surplus factors and separates group-specific ones
     seed : all randomness (initial W and the exploration) comes from it
 
     Examples
@@ -95,6 +101,8 @@ class GrouPS(Optimizer):
     >>> bool(((opt.mean - target) ** 2).sum() < 0.2 * (target**2).sum())
     True
     """
+
+    rotation = False  # what optimisers pickled before the option existed (their checkpoints) ran
 
     def __init__(
         self,
@@ -114,6 +122,7 @@ class GrouPS(Optimizer):
         inner_iterations: int = 20,
         tol: float | None = PROFILES["default"]["tol"],
         weight_total: WeightTotal = PROFILES["default"]["weight_total"],
+        rotation: bool = PROFILES["default"]["rotation"],
         seed: int | np.random.SeedSequence | np.random.Generator | None = None,
     ) -> None:
         grouping = as_grouping(groups)
@@ -138,6 +147,7 @@ class GrouPS(Optimizer):
         self.inner_iterations = int(inner_iterations)
         self.tol = tol
         self.weight_total: WeightTotal = weight_total
+        self.rotation = bool(rotation)
         # Validated here, so that bad hyperparameters fail before the first rollout.
         self._hyper = dict(sigma2=prior_variance, a_alpha=a_alpha, b_alpha=b_alpha, a_tau=a_tau, b_tau=b_tau)
         vb.Priors(np.zeros(self.shape), **self._hyper)
@@ -193,7 +203,9 @@ class GrouPS(Optimizer):
         """The VB fit to the kept rollouts, started at the current parameters."""
         priors = vb.Priors(self.m, **self._hyper)
         post = vb.initial_posterior(data, self.m, self.w, self.tau, self.alpha, priors)
-        return vb.fit_posterior(post, data, priors, max_sweeps=self.inner_iterations, tol=self.tol)
+        return vb.fit_posterior(
+            post, data, priors, max_sweeps=self.inner_iterations, tol=self.tol, rotation=self.rotation
+        )
 
     def policy(self) -> dict[str, Array]:
         """The current parameters: M (D, p), W (D, K), tau (G,), alpha (G, K), group_of (D,)."""

@@ -18,6 +18,7 @@ Shapes: N rollouts, T steps, D action dimensions, p features, K latent dimension
 
 from __future__ import annotations
 
+import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass, field, replace
 
@@ -30,6 +31,10 @@ from groupps.features import check_features
 from groupps.grouping import Grouping, as_grouping
 
 Array = NDArray[np.float64]
+
+
+class ConvergenceWarning(UserWarning):
+    """A VB fit stopped at its sweep limit before the ELBO converged."""
 
 
 @dataclass(frozen=True)
@@ -263,6 +268,7 @@ class GFAPosterior:
     alpha_shape : (G,), alpha_rate : (G, K) q(alpha_mk) = Gamma(shape_m, rate_mk)
     tau_shape : (G,), tau_rate : (G,) q(tau_m) = Gamma(shape_m, rate_m)
     elbo : the evidence lower bound after each sweep of the fit that produced this posterior
+    converged : whether that fit stopped because the ELBO's rise fell to its tolerance
     """
 
     m_mean: Array
@@ -276,6 +282,7 @@ class GFAPosterior:
     tau_shape: Array
     tau_rate: Array
     elbo: tuple[float, ...] = field(default=())
+    converged: bool = False
 
     @property
     def alpha_mean(self) -> Array:
@@ -286,6 +293,11 @@ class GFAPosterior:
     def tau_mean(self) -> Array:
         """E[tau], shape (G,)."""
         return self.tau_shape / self.tau_rate
+
+    @property
+    def sweeps(self) -> int:
+        """The number of sweeps of the fit that produced this posterior."""
+        return len(self.elbo)
 
     @property
     def latent_dim(self) -> int:
@@ -556,9 +568,99 @@ UPDATES = (update_m, update_w, update_z, update_alpha, update_tau)
 """One sweep, in the order of the paper's Algorithm 1."""
 
 
-def sweep(post: GFAPosterior, data: GFAData, priors: Priors) -> GFAPosterior:
-    """Update every factor once, in the order of :data:`UPDATES`."""
+def rotation_bound(
+    rotation: Array,
+    latent_gram: Array,
+    weighted_steps: float,
+    expected_wtw: Array,
+    sizes: Array,
+    a_alpha: float,
+    b_alpha: float,
+) -> tuple[float, Array]:
+    """The ELBO's dependence on R under W <- W R, z <- R^-1 z, with q(alpha) at its optimum, and its
+    gradient (derivation: ``docs/model.md``, "The rotation step").
+
+    Up to a constant that does not depend on R::
+
+        f(R) = -tr(R^-1 L R^-T) / 2 + (D - N_w) log|det R|
+               - sum_mk (a_alpha + D_m / 2) log(b_alpha + (R^T A_m R)_kk / 2)
+
+    with L = ``latent_gram`` (sum_h omega_h sum_t E[z z^T] / s), N_w = ``weighted_steps`` and
+    A_m = ``expected_wtw[m]`` (E[W^(m)T W^(m)]). The likelihood term is unchanged by any R.
+
+    Parameters
+    ----------
+    rotation : (K, K) R, invertible
+    latent_gram : (K, K); expected_wtw : (G, K, K); sizes : (G,) D_m
+
+    Returns
+    -------
+    (f(R), df/dR (K, K))
+    """
+    inverse = np.linalg.inv(rotation)
+    _, logdet = np.linalg.slogdet(rotation)
+    rotated_gram = inverse @ latent_gram @ inverse.T
+    scale = np.einsum("ik,gij,jk->gk", rotation, expected_wtw, rotation)  # (G, K): (R^T A_m R)_kk
+    shape = a_alpha + sizes / 2.0
+    rate = b_alpha + scale / 2.0
+    dims = float(np.sum(sizes))
+    value = (
+        -np.trace(rotated_gram) / 2.0
+        + (dims - weighted_steps) * logdet
+        - np.sum(shape[:, None] * np.log(rate))
+    )
+    gradient = (
+        inverse.T @ rotated_gram
+        + (dims - weighted_steps) * inverse.T
+        - np.einsum("gij,jk,gk->ik", expected_wtw, rotation, shape[:, None] / rate)
+    )
+    return float(value), gradient
+
+
+def optimal_rotation(
+    post: GFAPosterior, data: GFAData, priors: Priors, max_steps: int = vb_kernel.ROTATION_MAX_STEPS
+) -> Array:
+    """The R (K, K) that maximises :func:`rotation_bound` for ``post``, searched from R = I by the
+    compiled BFGS of :func:`groupps.algorithms.vb_kernel.optimal_rotation` with at most
+    ``max_steps`` steps (CCAGFA uses L-BFGS from R = I too; the tests check this one against
+    scipy's)."""
+    return vb_kernel.optimal_rotation(
+        latent_gram(post, data),
+        data.weighted_steps,
+        _expected_wtw(post, data),
+        data.grouping.sizes.astype(np.float64),
+        priors.a_alpha,
+        priors.b_alpha,
+        int(max_steps),
+    )
+
+
+def apply_rotation(post: GFAPosterior, rotation: Array) -> GFAPosterior:
+    """W <- W R and z <- R^-1 z for R = ``rotation`` (K, K): the means and covariances of q(W) and
+    q(z) transformed accordingly (q(alpha) is left to :func:`update_alpha`)."""
+    inverse = np.linalg.inv(rotation)
+    return replace(
+        post,
+        w_mean=post.w_mean @ rotation,
+        w_cov=rotation.T @ post.w_cov @ rotation,
+        z_mean=post.z_mean @ inverse.T,
+        z_scale=inverse @ post.z_scale @ inverse.T,
+    )
+
+
+def rotate(post: GFAPosterior, data: GFAData, priors: Priors) -> GFAPosterior:
+    """The rotation step (Luttinen & Ilin 2010; Virtanen et al. 2012): :func:`apply_rotation` with
+    the R of :func:`optimal_rotation`. Followed by :func:`update_alpha` it never lowers the ELBO, and
+    it leaves ``E[W] E[z]`` and the expected squared residual unchanged."""
+    return apply_rotation(post, optimal_rotation(post, data, priors))
+
+
+def sweep(post: GFAPosterior, data: GFAData, priors: Priors, *, rotation: bool = False) -> GFAPosterior:
+    """Update every factor once, in the order of :data:`UPDATES`; with ``rotation``, :func:`rotate`
+    runs after :func:`update_z` (so that :func:`update_alpha` follows it)."""
     for update in UPDATES:
+        if rotation and update is update_alpha:
+            post = rotate(post, data, priors)
         post = update(post, data, priors)
     return post
 
@@ -570,11 +672,13 @@ def fit_posterior(
     *,
     max_sweeps: int = 20,
     tol: float | None = 1e-6,
+    rotation: bool = False,
 ) -> GFAPosterior:
     """Sweep until ``max_sweeps`` or until the ELBO rises by at most ``tol * max(1, |ELBO|)``.
 
     With ``tol=None`` exactly ``max_sweeps`` sweeps run and the ELBO is still recorded. The sweeps
-    are :func:`sweep` followed by :func:`elbo`, run compiled (:mod:`groupps.algorithms.vb_kernel`).
+    are :func:`sweep` (with the rotation step if ``rotation``) followed by :func:`elbo`, run compiled
+    (:mod:`groupps.algorithms.vb_kernel`). The result's ``converged`` says whether the stop fired.
     """
     if max_sweeps < 1:
         raise ValueError(f"max_sweeps must be >= 1, got {max_sweeps}")
@@ -597,7 +701,7 @@ def fit_posterior(
     }
     state = {name: np.array(value, dtype=np.float64, order="C") for name, value in state.items()}
     history = np.empty(max_sweeps)
-    n_sweeps = vb_kernel.sweeps(
+    n_sweeps, converged = vb_kernel.sweeps(
         *kernel_data,
         np.ascontiguousarray(data.gram_eigenvectors),
         data.gram_eigenvalues,
@@ -607,6 +711,7 @@ def fit_posterior(
         np.array([priors.sigma2, priors.a_alpha, priors.b_alpha, priors.a_tau, priors.b_tau]),
         shape_stats,
         *state.values(),
+        bool(rotation),
         int(max_sweeps),
         -1.0 if tol is None else float(tol),
         history,
@@ -618,6 +723,7 @@ def fit_posterior(
         alpha_shape=shapes[0],
         tau_shape=shapes[1],
         elbo=tuple(float(e) for e in history[:n_sweeps]),
+        converged=bool(converged),
     )
 
 
@@ -635,7 +741,8 @@ def fit_group_factor_analysis(
     b_tau: float = 1.0,
     m_prior: ArrayLike | None = None,
     max_sweeps: int = 200,
-    tol: float | None = 1e-8,
+    tol: float | None = 1e-6,
+    rotation: bool = True,
     seed: int | np.random.Generator | None = 0,
 ) -> GFAPosterior:
     """Weighted group factor analysis of actions on features.
@@ -654,7 +761,10 @@ def fit_group_factor_analysis(
     latent_dim : K >= 1
     sigma2, a_alpha, b_alpha, a_tau, b_tau : prior hyperparameters (see :class:`Priors`)
     m_prior : (D, p) prior mean of M, zeros by default
-    max_sweeps, tol : stopping rule (see :func:`fit_posterior`)
+    max_sweeps, tol : stopping rule (see :func:`fit_posterior`); a :class:`ConvergenceWarning` says
+        when ``max_sweeps`` ran out before the ELBO's rise fell to ``tol``
+    rotation : run the rotation step after every sweep (:func:`rotate`), which lets the ARD prune
+        surplus factors and separate group-specific ones within tens of sweeps instead of thousands
     seed : seeds the random initial W (entries N(0, 1/K))
 
     Returns
@@ -674,4 +784,13 @@ def fit_group_factor_analysis(
     w0 = rng.standard_normal((d, int(latent_dim))) / np.sqrt(latent_dim)
     g = data.grouping.n_groups
     post = initial_posterior(data, m0, w0, np.ones(g), np.ones((g, int(latent_dim))), priors)
-    return fit_posterior(post, data, priors, max_sweeps=max_sweeps, tol=tol)
+    post = fit_posterior(post, data, priors, max_sweeps=max_sweeps, tol=tol, rotation=rotation)
+    if tol is not None and not post.converged:
+        rise = post.elbo[-1] - post.elbo[-2] if post.sweeps > 1 else float("nan")
+        warnings.warn(
+            f"the VB fit did not converge in max_sweeps={max_sweeps} sweeps (the ELBO still rose by "
+            f"{rise:.3g} in the last one, tol={tol}); raise max_sweeps",
+            ConvergenceWarning,
+            stacklevel=2,
+        )
+    return post

@@ -146,6 +146,92 @@ def _pass_over_rows(actions, predicted, step_weight, w_mean, z_mean, projection,
 
 
 @njit(cache=True)
+def _rotation_bound(rotation, latent_gram, weighted_steps, wtw, sizes, a_alpha, b_alpha, gradient):
+    """``vb.rotation_bound``: returns f(R) and writes df/dR into ``gradient`` (K, K)."""
+    g, k = wtw.shape[0], rotation.shape[0]
+    inverse = np.linalg.inv(rotation)
+    _, logdet = np.linalg.slogdet(rotation)
+    rotated_gram = inverse @ latent_gram @ inverse.T
+    free_dims = np.sum(sizes) - weighted_steps
+    value = -np.trace(rotated_gram) / 2.0 + free_dims * logdet
+    gradient[:] = inverse.T @ rotated_gram + free_dims * inverse.T
+    for m in range(g):
+        shape = a_alpha + sizes[m] / 2.0
+        wtw_r = wtw[m] @ rotation
+        for c in range(k):
+            scale = 0.0
+            for i in range(k):
+                scale += rotation[i, c] * wtw_r[i, c]
+            rate = b_alpha + scale / 2.0
+            value -= shape * math.log(rate)
+            for i in range(k):
+                gradient[i, c] -= shape * wtw_r[i, c] / rate
+    return value
+
+
+ROTATION_MAX_STEPS = 50
+ROTATION_RTOL = 1e-9
+"""In the sweeps the rotation's search stops after this many BFGS steps or when a step raises the
+bound by at most this much relative to it: every sweep rotates again, so a nearly optimal R is enough
+(CCAGFA's L-BFGS stops at a relative change of about 2e-5). On the test problems 50 steps reach
+99.95% of the attainable rise, 200 the optimum."""
+
+
+@njit(cache=True)
+def optimal_rotation(latent_gram, weighted_steps, wtw, sizes, a_alpha, b_alpha, max_steps):
+    """R (K, K) maximising ``vb.rotation_bound`` (arguments as there, ``wtw`` the (G, K, K)
+    E[W^(m)T W^(m)]), by BFGS on the K^2 entries from R = I with a backtracking (Armijo) line search,
+    the first step of length at most 1 and the inverse Hessian scaled after it (Nocedal & Wright,
+    Numerical Optimization, Eq. 6.20); at most ``max_steps`` steps."""
+    k = latent_gram.shape[0]
+    n = k * k
+    x = np.eye(k)
+    gradient = np.empty((k, k))
+    value = _rotation_bound(x, latent_gram, weighted_steps, wtw, sizes, a_alpha, b_alpha, gradient)
+    g = gradient.ravel().copy()
+    inverse_hessian = np.eye(n) / max(1.0, np.sqrt(np.sum(g * g)))  # first step of length <= 1
+    trial_gradient = np.empty((k, k))
+    for step_index in range(max_steps):
+        direction = inverse_hessian @ g  # ascent: the negative bound's Newton-like step
+        slope = np.dot(g, direction)
+        if slope <= 0.0:  # lost positive definiteness: restart along the gradient
+            inverse_hessian = np.eye(n) / max(1.0, np.sqrt(np.sum(g * g)))
+            direction = inverse_hessian @ g
+            slope = np.dot(g, direction)
+        step = 1.0
+        accepted = False
+        for _ in range(60):
+            trial = x + step * direction.reshape(k, k)
+            if abs(np.linalg.det(trial)) > 0.0:
+                trial_value = _rotation_bound(
+                    trial, latent_gram, weighted_steps, wtw, sizes, a_alpha, b_alpha, trial_gradient
+                )
+                if np.isfinite(trial_value) and trial_value >= value + 1e-4 * step * slope:
+                    accepted = True
+                    break
+            step *= 0.5
+        if not accepted:
+            break
+        s = (trial - x).ravel()
+        new_g = trial_gradient.ravel().copy()
+        y = g - new_g  # the change of the negative bound's gradient
+        rise = trial_value - value
+        x, value, g = trial, trial_value, new_g
+        sy = np.dot(s, y)
+        if sy > 1e-12 * np.sqrt(np.dot(s, s) * np.dot(y, y)):
+            if step_index == 0:
+                inverse_hessian = np.eye(n) * (sy / np.dot(y, y))
+            rho = 1.0 / sy
+            hy = inverse_hessian @ y
+            inverse_hessian += (rho * rho * np.dot(y, hy) + rho) * np.outer(s, s) - rho * (
+                np.outer(hy, s) + np.outer(s, hy)
+            )
+        if rise <= ROTATION_RTOL * max(1.0, abs(value)):
+            break
+    return x
+
+
+@njit(cache=True)
 def initial_latents(
     actions, basis, step_weight, group_of, sizes, m_mean, w_mean, w_cov, tau, z_mean, z_scale
 ):
@@ -179,6 +265,7 @@ def sweeps(
     z_scale,
     alpha_rate,
     tau_rate,
+    rotation,
     max_sweeps,
     tol,
     elbo_out,
@@ -199,8 +286,13 @@ def sweeps(
         data and priors), their digamma and their gammaln
     m_mean (D, P), m_cov (G, P, P), w_mean (D, K), w_cov (G, K, K), z_mean (R, K), z_scale (K, K),
     alpha_rate (G, K), tau_rate (G,): the posterior, updated in place
+    rotation : bool, run the rotation step (``vb.rotate``) after q(z)
     max_sweeps : int; tol : relative ELBO rise to stop at, negative for never
     elbo_out : (max_sweeps,) receives the ELBO after each sweep
+
+    Returns
+    -------
+    (sweeps run, whether the ELBO's rise fell to ``tol``)
     """
     d = actions.shape[1]
     n_basis, p = basis.shape
@@ -225,6 +317,7 @@ def sweeps(
     no_projection = np.empty((0, k))
     predicted = basis @ m_mean.T  # E[M] phi for the basis rows, (B, D)
     _pass_over_rows(actions, predicted, step_weight, w_mean, z_mean, no_projection, statistics)
+    converged = False
     for sweep in range(max_sweeps):
         tau = tau_shape / tau_rate
         for j in range(d):
@@ -269,6 +362,27 @@ def sweeps(
         outer, z_logdet, projection = _latent_scale(w_mean, w_cov, tau, group_of, sizes, z_scale)
         _pass_over_rows(actions, predicted, step_weight, w_mean, z_mean, projection, statistics)
         latent_gram = z_gram + weighted_steps * z_scale
+        if rotation:  # W <- W R, z <- R^-1 z, and every statistic that depends on them
+            wtw = np.empty((g, k, k))
+            for m in range(g):
+                wtw[m] = outer[m] + sizes[m] * w_cov[m]
+            r = optimal_rotation(
+                latent_gram, weighted_steps, wtw, sizes, a_alpha, b_alpha, ROTATION_MAX_STEPS
+            )
+            r_inverse_t = np.linalg.inv(r).T
+            _, r_logdet = np.linalg.slogdet(r)
+            w_mean[:] = w_mean @ r
+            for m in range(g):
+                w_cov[m] = r.T @ w_cov[m] @ r
+                outer[m] = r.T @ outer[m] @ r
+                w_logdet[m] += 2.0 * r_logdet
+            z_mean[:] = z_mean @ r_inverse_t
+            z_scale[:] = r_inverse_t.T @ z_scale @ r_inverse_t
+            z_logdet -= 2.0 * r_logdet
+            actions_z[:] = actions_z @ r_inverse_t
+            z_by_row[:] = z_by_row @ r_inverse_t
+            z_gram[:] = r_inverse_t.T @ z_gram @ r_inverse_t
+            latent_gram = z_gram + weighted_steps * z_scale
         # q(alpha)
         w_sq = np.zeros((g, k))
         for m in range(g):
@@ -317,8 +431,9 @@ def sweeps(
                 tau_shape[m], tau_rate[m], digamma_tau, gammaln_tau, a_tau, b_tau, gammaln_a_tau
             )
         elbo_out[sweep] = elbo
-        if tol >= 0.0 and sweep > 0 and elbo - elbo_out[sweep - 1] <= tol * max(1.0, abs(elbo)):
+        converged = tol >= 0.0 and sweep > 0 and elbo - elbo_out[sweep - 1] <= tol * max(1.0, abs(elbo))
+        if converged:
             break
     for m in range(g):  # q(M)'s covariances, needed by no update: only once, at the end
         m_cov[m] = (gram_vectors * spectrum[m]) @ gram_vectors.T
-    return sweep + 1
+    return sweep + 1, converged

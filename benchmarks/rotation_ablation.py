@@ -1,0 +1,160 @@
+"""The rotation step's effect on GrouPS, side by side with GrouPS without it and CMA-ES (run on demand).
+
+Ten seeds, 100 iterations, 30 rollouts (best 15) on the Fig. 4 task (``bimanual``, four groups),
+``bimanual-25`` (four groups) and ``synergy-30`` (the true grouping); each run is built by
+:class:`groupps.experiments.runner.RunSpec`, so its numbers are those of ``groupps run``. Writes one
+row per run to ``benchmarks/results/rotation_ablation.csv`` and the summary table (mean ± std over
+seeds, Welch's p against GrouPS without rotation) to ``benchmarks/results/rotation_ablation.md``:
+
+    python benchmarks/rotation_ablation.py [--seeds 10] [--workers 2]
+
+Per GrouPS run it also records the VB sweeps used per update (the convergence stop at tol 1e-6, at
+most 20), the effective latent dimension of the final policy (factors active in some group, see
+:mod:`groupps.experiments.synergies`) and, on the synergy task, the largest principal angle between
+span(W*) and W's dominant subspace and whether the active factors per group match the truth.
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+from multiprocessing import Pool
+from pathlib import Path
+
+import numpy as np
+from scipy.stats import ttest_ind
+
+from groupps.algorithms.vb import fit_group_factor_analysis
+from groupps.experiments import store
+from groupps.experiments.backends import one_blas_thread
+from groupps.experiments.runner import NO_GROUPING, RunSpec
+from groupps.experiments.synergies import effective_latent_dim, factor_activity
+from groupps.tasks import SynergyTask
+from groupps.tasks.synergy import subspace_angles_deg
+
+RESULTS = Path(__file__).parent / "results"
+TASKS = (("bimanual", "four"), ("bimanual-25", "four"), ("synergy-30", "true"))
+METHODS = (
+    ("GrouPS (default)", "groups", "default"),
+    ("GrouPS + rotation", "groups", "rotation"),
+    ("CMA-ES", "cmaes", "default"),
+)
+REFERENCE = "GrouPS (default)"
+
+
+def warm_up() -> None:
+    """Compile the VB kernels (with and without rotation) before any run is timed."""
+    rng = np.random.default_rng(0)
+    for rotation in (False, True):
+        fit_group_factor_analysis(
+            rng.standard_normal((5, 2, 3)), np.ones((2, 1)), np.ones(5), [[0, 1, 2]], latent_dim=2,
+            max_sweeps=3, tol=None, rotation=rotation,
+        )  # fmt: skip
+
+
+def one_run(job: tuple[str, str, str, str, str, int]) -> dict[str, object]:
+    task_name, grouping, label, algorithm, profile, seed = job
+    spec = RunSpec(
+        task=task_name,
+        algorithm=algorithm,
+        grouping=grouping if algorithm == "groups" else NO_GROUPING,
+        seed=seed,
+        profile=profile,
+    )
+    with one_blas_thread():
+        task, opt = spec.build()
+        curve, sweeps, seconds = [], [], 0.0
+        for _ in range(spec.iterations):
+            controllers = opt.ask()
+            returns = task.rollout(controllers)
+            start = time.perf_counter()
+            opt.tell(controllers, returns)
+            seconds += time.perf_counter() - start
+            curve.append(task.evaluate(opt.mean)[task.metric])
+            if algorithm == "groups":
+                sweeps.append(opt.posterior.sweeps)
+    row: dict[str, object] = {
+        "task": task_name,
+        "method": label,
+        "seed": seed,
+        "metric": task.metric,
+        "at25": curve[24],
+        "at50": curve[49],
+        "final": curve[-1],
+        "ms_per_tell": 1e3 * seconds / spec.iterations,
+        "mean_sweeps": float(np.mean(sweeps)) if sweeps else "",
+        "effective_k": "",
+        "angle_deg": "",
+        "activity_match": "",
+    }
+    if algorithm == "groups":
+        row["effective_k"] = effective_latent_dim(opt.alpha)
+        if isinstance(task, SynergyTask):
+            row["angle_deg"] = float(subspace_angles_deg(task.synergies, opt.w).max())
+            active = factor_activity(opt.alpha)[: task.n_groups]
+            found = sorted(tuple(int(m) for m in np.flatnonzero(col)) for col in active.T if col.any())
+            row["activity_match"] = int(found == sorted(task.patterns))
+    return row
+
+
+def table(rows: list[dict[str, object]]) -> str:
+    """The markdown summary of the per-run rows."""
+    lines = [
+        "| task | method | iter 25 | iter 50 | iter 100 | p vs GrouPS (default) | sweeps per update "
+        "| effective K | angle (deg) | activity match | ms per tell |",
+        "|---|---|---|---|---|---|---|---|---|---|---|",
+    ]
+
+    def stat(values: list[float]) -> str:
+        return f"{np.mean(values):.3g} ± {np.std(values):.2g}"
+
+    for task_name, _ in TASKS:
+        mine = [r for r in rows if r["task"] == task_name]
+        reference = [float(r["final"]) for r in mine if r["method"] == REFERENCE]
+        for label, _, _ in METHODS:
+            runs = [r for r in mine if r["method"] == label]
+            if not runs:
+                continue
+            final = [float(r["final"]) for r in runs]
+            p = "" if label == REFERENCE else f"{ttest_ind(final, reference, equal_var=False).pvalue:.2g}"
+
+            def optional(column: str, runs: list[dict[str, object]] = runs) -> str:
+                values = [float(r[column]) for r in runs if r[column] != ""]
+                return stat(values) if values else ""
+
+            match = [int(r["activity_match"]) for r in runs if r["activity_match"] != ""]
+            lines.append(
+                f"| {task_name} | {label} | {stat([float(r['at25']) for r in runs])} "
+                f"| {stat([float(r['at50']) for r in runs])} | {stat(final)} | {p} "
+                f"| {optional('mean_sweeps')} | {optional('effective_k')} | {optional('angle_deg')} "
+                f"| {f'{sum(match)} of {len(match)}' if match else ''} | {optional('ms_per_tell')} |"
+            )
+    return "\n".join(lines) + "\n"
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--seeds", type=int, default=10)
+    parser.add_argument("--workers", type=int, default=2)
+    args = parser.parse_args()
+    jobs = [
+        (task_name, grouping, label, algorithm, profile, seed)
+        for task_name, grouping in TASKS
+        for label, algorithm, profile in METHODS
+        for seed in range(args.seeds)
+    ]
+    with Pool(args.workers, initializer=warm_up) as pool:
+        rows = []
+        for i, row in enumerate(pool.imap(one_run, jobs), 1):
+            rows.append(row)
+            print(f"\r{i}/{len(jobs)} runs", end="", flush=True)
+    print()
+    RESULTS.mkdir(exist_ok=True)
+    store.write_csv(RESULTS / "rotation_ablation.csv", rows, list(rows[0]))
+    summary = table(rows)
+    (RESULTS / "rotation_ablation.md").write_text(summary)
+    print(summary)
+
+
+if __name__ == "__main__":
+    main()
