@@ -27,7 +27,9 @@ from groupps.experiments.synergies import (
     DEFAULT_THRESHOLD,
     activity_table,
     effective_latent_dim,
+    group_coupling,
     group_members,
+    shared_fraction,
     synergy_figure,
 )
 from groupps.tasks import TASKS, BimanualReaching, make_task
@@ -234,6 +236,22 @@ def _inspect(args: argparse.Namespace, console: Console) -> None:
         console.print("groups: " + "; ".join(f"{g} = {joints}" for g, joints in members.items()))
         dim = effective_latent_dim(policy["alpha"], args.threshold)
         console.print(f"effective latent dimension: {dim} of {policy['W'].shape[1]}")
+        coupling = group_coupling(policy["W"], policy["group_of"], policy["alpha"], args.threshold)
+        shared = shared_fraction(policy["W"], policy["group_of"], policy["alpha"], args.threshold)
+        table = Table(title="coupling: share of each group's latent variance from factors active in")
+        table.add_column("group")
+        table.add_column("any other group")
+        for label in members:
+            table.add_column(label)
+        coupling_rows = [
+            {"group": label, "any other group": shared[m], **dict(zip(members, coupling[m], strict=True))}
+            for m, label in enumerate(members)
+        ]
+        for row in coupling_rows:
+            table.add_row(*(f"{v:.2f}" if isinstance(v, float) else str(v) for v in row.values()))
+        console.print(table)
+        store.write_csv(args.run / "coupling.csv", coupling_rows, list(coupling_rows[0]))
+        written.append(args.run / "coupling.csv")
     console.print("wrote " + ", ".join(str(p) for p in written))
 
 

@@ -9,7 +9,9 @@ from groupps.experiments.synergies import (
     classify,
     effective_latent_dim,
     factor_activity,
+    group_coupling,
     group_members,
+    shared_fraction,
     synergy_figure,
 )
 from groupps.tasks import BimanualReaching
@@ -33,6 +35,20 @@ def test_activity_classification_on_a_hand_built_alpha():
         factor_activity(ALPHA, 0.0)
     with pytest.raises(ValueError, match="finite positive"):
         factor_activity(-ALPHA)
+
+
+def test_group_coupling_worked_by_hand():
+    """Groups {0, 1} and {2}; factor 1 in both groups, factor 2 in group 0 only, factor 3 off."""
+    w = np.array([[1.0, 2.0, 0.0], [1.0, 0.0, 0.01], [3.0, 0.0, 0.0]])
+    alpha = np.array([[0.5, 0.25, 1e6], [1 / 9, 1e6, 1e6]])  # scales: [1.41, 2, 0.001], [3, 0.001, 0.001]
+    # group 0: variance 2 from factor 1, 4 from factor 2, 1e-4 from factor 3 (off)
+    total = 6.0001
+    np.testing.assert_allclose(
+        group_coupling(w, [0, 0, 1], alpha), [[6 / total, 2 / total], [1.0, 1.0]], rtol=1e-12
+    )
+    np.testing.assert_allclose(shared_fraction(w, [0, 0, 1], alpha), [2 / total, 1.0], rtol=1e-12)
+    with pytest.raises(ValueError, match="must agree"):
+        group_coupling(w[:, :2], [0, 0, 1], alpha)
 
 
 def test_activity_table_rows():
@@ -81,6 +97,8 @@ def test_inspect_and_animate_a_tiny_run(tmp_path, capsys):
     assert "effective latent dimension:" in err and "g2 = 5l 6l" in err
     rows = read_csv(run / "factor_activity.csv")
     assert len(rows) == 6 and list(rows[0])[:3] == ["factor", "kind", "active_in"]
+    coupling = read_csv(run / "coupling.csv")
+    assert [r["group"] for r in coupling] == ["g1", "g2", "g3", "g4"] and "any other group" in coupling[0]
     assert (run / "synergies.png").stat().st_size > 0 and (run / "synergies.pdf").stat().st_size > 0
     assert main(["animate", str(run)]) == 0
     from PIL import Image

@@ -78,6 +78,59 @@ def effective_latent_dim(alpha: ArrayLike, threshold: float = DEFAULT_THRESHOLD)
     return int(factor_activity(alpha, threshold).any(axis=0).sum())
 
 
+def _latent_variance(
+    w: ArrayLike, group_of: ArrayLike, alpha: ArrayLike, threshold: float
+) -> tuple[NDArray[np.float64], NDArray[np.bool_]]:
+    """``|w_k^(m)|^2`` (G, K), factor k's weights restricted to group m's rows, and the activity
+    (G, K) of :func:`factor_activity`."""
+    w = np.asarray(w, dtype=np.float64)
+    group_of = np.asarray(group_of)
+    active = factor_activity(alpha, threshold)
+    g, k = active.shape
+    if w.ndim != 2 or w.shape[1] != k or group_of.shape != (w.shape[0],) or group_of.max() + 1 != g:
+        raise ValueError(
+            f"W (D, {k}), group_of (D,) naming {g} groups and alpha ({g}, {k}) must agree, got W "
+            f"{w.shape}, group_of {group_of.shape}"
+        )
+    variance = np.zeros((g, k))
+    np.add.at(variance, group_of, w**2)
+    return variance, active
+
+
+def _fraction(part: NDArray[np.float64], total: NDArray[np.float64]) -> NDArray[np.float64]:
+    return np.divide(part, total, out=np.zeros(np.broadcast(part, total).shape), where=total > 0)
+
+
+def group_coupling(
+    w: ArrayLike, group_of: ArrayLike, alpha: ArrayLike, threshold: float = DEFAULT_THRESHOLD
+) -> NDArray[np.float64]:
+    """How much of each group's latent exploration it shares with each other group, shape (G, G).
+
+    Group m's actions receive latent variance ``sum_k |w_k^(m)|^2`` (per unit of s, since
+    z ~ N(0, s I)), where ``w_k^(m)`` is factor k's column of W restricted to group m's rows. Entry
+    (m, n) is the fraction of it that comes from factors active (:func:`factor_activity`) in both m
+    and n: the share of group m's synergies that also move group n. The diagonal is the fraction
+    from factors active in m at all (near 1: inactive factors have small weights).
+
+    Parameters
+    ----------
+    w : (D, K), group_of : (D,) group indices 0..G-1, alpha : (G, K) E[alpha]
+    """
+    variance, active = _latent_variance(w, group_of, alpha, threshold)
+    both = active[:, None, :] & active[None, :, :]  # (G, G, K): factor k active in m and in n
+    return _fraction(np.einsum("mk,mnk->mn", variance, both), variance.sum(axis=1)[:, None])
+
+
+def shared_fraction(
+    w: ArrayLike, group_of: ArrayLike, alpha: ArrayLike, threshold: float = DEFAULT_THRESHOLD
+) -> NDArray[np.float64]:
+    """Per group, the fraction of its latent variance (see :func:`group_coupling`) that comes from
+    factors active in at least one other group too, shape (G,)."""
+    variance, active = _latent_variance(w, group_of, alpha, threshold)
+    shared = active & (active.sum(axis=0) >= 2)
+    return _fraction((variance * shared).sum(axis=1), variance.sum(axis=1))
+
+
 def synergy_figure(
     w: ArrayLike, group_of: ArrayLike, joint_names: Sequence[str], *, title: str = "W"
 ) -> Figure:
