@@ -3,6 +3,7 @@ import pytest
 
 from groupps import BimanualReaching, GrouPS
 from groupps.algorithms import make_optimizer
+from groupps.algorithms.activity import effective_latent_dim
 from groupps.algorithms.groups import profile
 
 
@@ -79,6 +80,37 @@ def test_state_dependent_features_are_accepted(task):
     np.testing.assert_allclose(opt.mean, reference.mean, atol=1e-10)
 
 
+@pytest.mark.parametrize("rotation", [False, True])
+def test_latent_dimension_grows_only_when_every_factor_is_active(task, rotation):
+    opt = GrouPS(
+        task.features, task.groupings["four"], latent_dim=1, max_latent_dim=4, rotation=rotation, seed=0
+    )
+    sizes = [opt.latent_dim]
+    for _ in range(15):
+        active_before = effective_latent_dim(opt.alpha) if opt.iteration else opt.latent_dim
+        k = opt.ask()
+        assert k.shape == (30, 12, 11)
+        opt.tell(k, task.rollout(k))
+        grew = opt.latent_dim - sizes[-1]
+        assert grew in (0, 1) and opt.latent_dim <= 4
+        if grew:  # the fit just made had every factor active, and the new one starts at the noise's scale
+            assert effective_latent_dim(opt.posterior.alpha_mean) == sizes[-1]
+            assert opt.w.shape == (12, opt.latent_dim) and opt.alpha.shape == (4, opt.latent_dim)
+            np.testing.assert_array_equal(opt.alpha[:, -1], opt.tau)
+        sizes.append(opt.latent_dim)
+        assert active_before <= sizes[-2]
+    assert sizes[-1] > 1
+    fixed = learn(task, 5, latent_dim=2)
+    assert fixed.w.shape == (12, 2)
+
+
+def test_low_rank_ard_learns_the_bimanual_task(task):
+    start = task.evaluate(np.zeros((12, 11)))["summed_distance"]
+    opt = learn(task, 25, ard_rank=1, rotation=True)
+    assert opt.posterior.ard is not None and opt.posterior.ard.u.shape == (4, 1)
+    assert task.evaluate(opt.mean)["summed_distance"] < 0.6 * start
+
+
 @pytest.mark.parametrize(
     ("kwargs", "message"),
     [
@@ -88,6 +120,8 @@ def test_state_dependent_features_are_accepted(task):
         (dict(a_tau=0.0), "a_tau must be finite and > 0"),
         (dict(weight_total="all"), "weight_total must be 'one' or 'kept'"),
         (dict(groups=[[0, 1, 2], [2, 3]]), "action index 2 is in group 0 and in group 1"),
+        (dict(latent_dim=3, max_latent_dim=2), "max_latent_dim must be None or an integer >= latent_dim"),
+        (dict(ard_rank=0), "ard_rank must be None or an integer >= 1"),
     ],
 )
 def test_bad_hyperparameters(task, kwargs, message):

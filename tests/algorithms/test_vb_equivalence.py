@@ -12,7 +12,7 @@ from groupps.features import gaussian_time_features
 from .test_vb import GROUPINGS, make_problem
 from .vb_reference import sweep as reference_sweep
 
-ARRAYS = [f.name for f in fields(vb.GFAPosterior) if f.name not in ("elbo", "converged")]
+ARRAYS = [f.name for f in fields(vb.GFAPosterior) if f.name not in ("elbo", "converged", "ard")]
 
 
 @pytest.mark.parametrize("grouping", GROUPINGS)
@@ -20,7 +20,7 @@ ARRAYS = [f.name for f in fields(vb.GFAPosterior) if f.name not in ("elbo", "con
 def test_vectorised_sweeps_equal_the_loop_version(grouping, shared_features):
     data, priors, post = make_problem(GROUPINGS[grouping], seed=4, shared_features=shared_features)
     q = {name: value for name, value in asdict(post).items() if name in ARRAYS}
-    prior = {f.name: getattr(priors, f.name) for f in fields(vb.Priors)}
+    prior = {f.name: getattr(priors, f.name) for f in fields(vb.Priors) if not f.name.startswith("ard_")}
     phi = np.array(data.features)
     groups = [list(g) for g in data.grouping.groups]
     for _ in range(3):

@@ -9,6 +9,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from groupps.algorithms import vb
+from groupps.algorithms.activity import effective_latent_dim
 from groupps.algorithms.base import Optimizer, lookup_profile
 from groupps.features import check_features
 from groupps.grouping import Grouping, as_grouping
@@ -86,6 +87,13 @@ class GrouPS(Optimizer):
         ``"kept"``: each kept rollout counts as a full observation
     rotation : run the rotation step in every VB sweep (:func:`~groupps.algorithms.vb.rotate`):
         the ARD then prunes surplus factors and separates group-specific ones
+    max_latent_dim : grow K up to this: after an update in which every factor is active
+        (:func:`~groupps.algorithms.activity.effective_latent_dim` equals K), a factor is added with
+        N(0, 1/tau_m) weights in group m, at the scale of the noise it then explores in place of;
+        None keeps K fixed
+    ard_rank : None for the Gamma ARD; r for the log-linear ARD of the paper's Eq. 11 with rank r
+        (:class:`~groupps.algorithms.vb.LowRankARD`; its fit runs the NumPy sweeps, several times
+        slower)
     seed : all randomness (initial W and the exploration) comes from it
 
     Examples
@@ -102,7 +110,9 @@ class GrouPS(Optimizer):
     True
     """
 
-    rotation = False  # what optimisers pickled before the option existed (their checkpoints) ran
+    # what optimisers pickled before these options existed (their checkpoints) ran
+    rotation = False
+    max_latent_dim = None
 
     def __init__(
         self,
@@ -123,6 +133,8 @@ class GrouPS(Optimizer):
         tol: float | None = PROFILES["default"]["tol"],
         weight_total: WeightTotal = PROFILES["default"]["weight_total"],
         rotation: bool = PROFILES["default"]["rotation"],
+        max_latent_dim: int | None = None,
+        ard_rank: int | None = None,
         seed: int | np.random.SeedSequence | np.random.Generator | None = None,
     ) -> None:
         grouping = as_grouping(groups)
@@ -148,8 +160,20 @@ class GrouPS(Optimizer):
         self.tol = tol
         self.weight_total: WeightTotal = weight_total
         self.rotation = bool(rotation)
+        if max_latent_dim is not None and (
+            int(max_latent_dim) != max_latent_dim or max_latent_dim < latent_dim
+        ):
+            raise ValueError(f"max_latent_dim must be None or an integer >= latent_dim, got {max_latent_dim}")
+        self.max_latent_dim = None if max_latent_dim is None else int(max_latent_dim)
         # Validated here, so that bad hyperparameters fail before the first rollout.
-        self._hyper = dict(sigma2=prior_variance, a_alpha=a_alpha, b_alpha=b_alpha, a_tau=a_tau, b_tau=b_tau)
+        self._hyper = dict(
+            sigma2=prior_variance,
+            a_alpha=a_alpha,
+            b_alpha=b_alpha,
+            a_tau=a_tau,
+            b_tau=b_tau,
+            ard_rank=ard_rank,
+        )
         vb.Priors(np.zeros(self.shape), **self._hyper)
         g, k = grouping.n_groups, self.latent_dim
         self.m: Array = np.zeros(self.shape)
@@ -197,7 +221,18 @@ class GrouPS(Optimizer):
         self.w = self.resize * post.w_mean
         self.tau = post.tau_mean / self.resize
         self.alpha = post.alpha_mean
+        if self.max_latent_dim is not None and self.latent_dim < self.max_latent_dim:
+            if effective_latent_dim(self.alpha) == self.latent_dim:
+                self._add_factor()
         self.iteration += 1
+
+    def _add_factor(self) -> None:
+        """A new column of W with N(0, 1/tau_m) entries in group m and the matching ARD precision."""
+        tau_dim = self.tau[self.grouping.group_of]
+        column = self.rng.standard_normal(self.action_dim) / np.sqrt(tau_dim)
+        self.w = np.column_stack([self.w, column])
+        self.alpha = np.column_stack([self.alpha, self.tau])
+        self.latent_dim += 1
 
     def _fit(self, data: vb.GFAData) -> vb.GFAPosterior:
         """The VB fit to the kept rollouts, started at the current parameters."""

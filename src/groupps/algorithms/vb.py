@@ -24,6 +24,7 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
+from scipy.optimize import minimize
 from scipy.special import digamma, gammaln
 
 from groupps.algorithms import vb_kernel
@@ -47,6 +48,9 @@ class Priors:
     sigma2 : variance of the prior on every entry of M
     a_alpha, b_alpha : shape and rate of the Gamma prior on each alpha_mk
     a_tau, b_tau : shape and rate of the Gamma prior on each tau_m
+    ard_rank : None for the Gamma ARD; r for the log-linear ARD of the paper's Eq. 11,
+        log alpha = U V^T + offsets with U (G, r) and V (K, r) point estimates (:class:`LowRankARD`)
+    ard_strength : lambda of the Gaussian prior N(0, 1/lambda) on U's and V's entries
     """
 
     m_prior: Array
@@ -55,12 +59,16 @@ class Priors:
     b_alpha: float = 1.0
     a_tau: float = 1000.0
     b_tau: float = 1000.0
+    ard_rank: int | None = None
+    ard_strength: float = 0.1
 
     def __post_init__(self) -> None:
-        for name in ("sigma2", "a_alpha", "b_alpha", "a_tau", "b_tau"):
+        for name in ("sigma2", "a_alpha", "b_alpha", "a_tau", "b_tau", "ard_strength"):
             value = getattr(self, name)
             if not (np.isfinite(value) and value > 0):
                 raise ValueError(f"{name} must be finite and > 0, got {value}")
+        if self.ard_rank is not None and (int(self.ard_rank) != self.ard_rank or self.ard_rank < 1):
+            raise ValueError(f"ard_rank must be None or an integer >= 1, got {self.ard_rank}")
 
 
 def _check_weights(weights: ArrayLike, n: int) -> Array:
@@ -254,6 +262,32 @@ class GFAData:
 
 
 @dataclass(frozen=True)
+class LowRankARD:
+    """Point estimates of the log-linear ARD (the paper's Eq. 11, as in Klami et al.'s GFA)::
+
+        log alpha_mk = (U V^T)_mk + group_offset_m + factor_offset_k
+
+    Attributes
+    ----------
+    u : (G, r), v : (K, r), group_offset : (G,), factor_offset : (K,)
+    """
+
+    u: Array
+    v: Array
+    group_offset: Array
+    factor_offset: Array
+
+    @property
+    def log_alpha(self) -> Array:
+        """log alpha, shape (G, K)."""
+        return self.u @ self.v.T + self.group_offset[:, None] + self.factor_offset
+
+    def penalty(self, strength: float) -> float:
+        """Minus the log prior of U and V (up to a constant): strength (|U|^2 + |V|^2) / 2."""
+        return strength / 2.0 * float(np.sum(self.u**2) + np.sum(self.v**2))
+
+
+@dataclass(frozen=True)
 class GFAPosterior:
     """The variational posterior.
 
@@ -269,6 +303,8 @@ class GFAPosterior:
     tau_shape : (G,), tau_rate : (G,) q(tau_m) = Gamma(shape_m, rate_m)
     elbo : the evidence lower bound after each sweep of the fit that produced this posterior
     converged : whether that fit stopped because the ELBO's rise fell to its tolerance
+    ard : with the log-linear ARD (``Priors.ard_rank``), its point estimates, which then define
+        alpha in place of q(alpha)
     """
 
     m_mean: Array
@@ -283,10 +319,13 @@ class GFAPosterior:
     tau_rate: Array
     elbo: tuple[float, ...] = field(default=())
     converged: bool = False
+    ard: LowRankARD | None = None
 
     @property
     def alpha_mean(self) -> Array:
-        """E[alpha], shape (G, K)."""
+        """E[alpha], shape (G, K) (alpha itself with the log-linear ARD)."""
+        if self.ard is not None:
+            return np.exp(self.ard.log_alpha)
         return self.alpha_shape[:, None] / self.alpha_rate
 
     @property
@@ -462,12 +501,73 @@ def update_z(post: GFAPosterior, data: GFAData, priors: Priors) -> GFAPosterior:
 
 
 def update_alpha(post: GFAPosterior, data: GFAData, priors: Priors) -> GFAPosterior:
-    """q(alpha_mk) = Gamma(a_alpha + D_m / 2, b_alpha + E[w_k^(m)T w_k^(m)] / 2) (Eqs. 12-14)."""
+    """q(alpha_mk) = Gamma(a_alpha + D_m / 2, b_alpha + E[w_k^(m)T w_k^(m)] / 2) (Eqs. 12-14), or
+    with ``priors.ard_rank`` the log-linear ARD's point estimates (:func:`update_low_rank_ard`)."""
+    if priors.ard_rank is not None:
+        return update_low_rank_ard(post, data, priors)
     return replace(
         post,
         alpha_shape=priors.a_alpha + data.grouping.sizes / 2.0,
         alpha_rate=priors.b_alpha + _expected_w_sq(post, data) / 2.0,
     )
+
+
+def low_rank_ard_objective(log_alpha: Array, w_sq: Array, sizes: Array) -> tuple[float, Array]:
+    """The ELBO's terms in alpha with alpha a point estimate, and their gradient in log alpha::
+
+        sum_mk D_m log(alpha_mk) / 2 - alpha_mk E|w_k^(m)|^2 / 2
+
+    log_alpha, w_sq : (G, K); sizes : (G,) D_m. Returns (value, gradient (G, K)).
+    """
+    alpha_w = np.exp(log_alpha) * w_sq
+    value = float(np.sum(sizes[:, None] * log_alpha - alpha_w) / 2.0)
+    return value, (sizes[:, None] - alpha_w) / 2.0
+
+
+def _low_rank_start(w_sq: Array, sizes: Array, rank: int) -> LowRankARD:
+    """The free optimum log(D_m / E|w_k^(m)|^2), double-centred into offsets, its residual truncated
+    to rank r by the SVD: a start for :func:`update_low_rank_ard` that is not the saddle U = V = 0."""
+    free = np.log(sizes[:, None] / w_sq)
+    grand = free.mean()
+    group_offset = free.mean(axis=1) - grand / 2.0
+    factor_offset = free.mean(axis=0) - grand / 2.0
+    left, singular, right = np.linalg.svd(free - group_offset[:, None] - factor_offset)
+    root = np.sqrt(singular[:rank])
+    return LowRankARD(left[:, :rank] * root, right[:rank].T * root, group_offset, factor_offset)
+
+
+def update_low_rank_ard(post: GFAPosterior, data: GFAData, priors: Priors) -> GFAPosterior:
+    """The log-linear ARD's U, V and offsets (:class:`LowRankARD`) maximising
+    :func:`low_rank_ard_objective` minus the penalty ``ard_strength (|U|^2 + |V|^2) / 2``, by
+    L-BFGS from the previous estimates (or :func:`_low_rank_start`), as Klami et al.'s GFA does."""
+    w_sq = _expected_w_sq(post, data)
+    sizes = data.grouping.sizes.astype(np.float64)
+    g, k = w_sq.shape
+    rank = min(int(priors.ard_rank), g, k)
+    start = post.ard if post.ard is not None and post.ard.u.shape == (g, rank) else None
+    start = start or _low_rank_start(w_sq, sizes, rank)
+    cuts = np.cumsum([g * rank, k * rank, g])
+
+    def unpack(flat: Array) -> LowRankARD:
+        u, v, mu, nu = np.split(flat, cuts)
+        return LowRankARD(u.reshape(g, rank), v.reshape(k, rank), mu, nu)
+
+    def negative(flat: Array) -> tuple[float, Array]:
+        ard = unpack(flat)
+        value, grad = low_rank_ard_objective(ard.log_alpha, w_sq, sizes)
+        gradient = np.concatenate(
+            [
+                (grad @ ard.v - priors.ard_strength * ard.u).ravel(),
+                (grad.T @ ard.u - priors.ard_strength * ard.v).ravel(),
+                grad.sum(axis=1),
+                grad.sum(axis=0),
+            ]
+        )
+        return -(value - ard.penalty(priors.ard_strength)), -gradient
+
+    flat = np.concatenate([start.u.ravel(), start.v.ravel(), start.group_offset, start.factor_offset])
+    result = minimize(negative, flat, jac=True, method="L-BFGS-B", options={"maxiter": 500})
+    return replace(post, ard=unpack(result.x))
 
 
 def expected_squared_residual(post: GFAPosterior, data: GFAData) -> Array:
@@ -521,7 +621,9 @@ def elbo(post: GFAPosterior, data: GFAData, priors: Priors, squared_residual: Ar
 
     Every factor must be a proper distribution (covariances positive definite), which holds after
     one sweep of updates from :func:`initial_posterior`. ``squared_residual`` is b'_m if already
-    computed for ``post``'s q(M), q(W) and q(Z).
+    computed for ``post``'s q(M), q(W) and q(Z). With the log-linear ARD (``post.ard``), alpha's
+    terms are those of its point estimates and the KL of q(alpha) is replaced by minus the log prior
+    of U and V: the penalised bound that those estimates maximise.
     """
     if squared_residual is None:
         squared_residual = expected_squared_residual(post, data)
@@ -551,7 +653,14 @@ def elbo(post: GFAPosterior, data: GFAData, priors: Priors, squared_residual: Ar
         )
     ) + m_dev / (2 * priors.sigma2)
     alpha_mean = post.alpha_mean
-    log_alpha = digamma(post.alpha_shape)[:, None] - np.log(post.alpha_rate)
+    if post.ard is None:
+        log_alpha = digamma(post.alpha_shape)[:, None] - np.log(post.alpha_rate)
+        alpha_cost = np.sum(
+            gamma_kl(post.alpha_shape[:, None], post.alpha_rate, priors.a_alpha, priors.b_alpha)
+        )
+    else:  # point estimates: E[log alpha] = log alpha, and the prior of U and V in place of a KL
+        log_alpha = post.ard.log_alpha
+        alpha_cost = post.ard.penalty(priors.ard_strength)
     w_sq = _expected_w_sq(post, data)
     w_term = np.sum(
         sizes / 2.0 * log_alpha.sum(axis=1)
@@ -559,9 +668,8 @@ def elbo(post: GFAPosterior, data: GFAData, priors: Priors, squared_residual: Ar
         - 0.5 * np.sum(alpha_mean * w_sq, axis=1)
         + sizes * (k / 2.0 * np.log(2 * np.pi * np.e) + _logdet(post.w_cov) / 2.0)
     )
-    alpha_kl = np.sum(gamma_kl(post.alpha_shape[:, None], post.alpha_rate, priors.a_alpha, priors.b_alpha))
     tau_kl = np.sum(gamma_kl(post.tau_shape, post.tau_rate, priors.a_tau, priors.b_tau))
-    return float(likelihood + latent - m_kl + w_term - alpha_kl - tau_kl)
+    return float(likelihood + latent - m_kl + w_term - alpha_cost - tau_kl)
 
 
 UPDATES = (update_m, update_w, update_z, update_alpha, update_tau)
@@ -576,9 +684,12 @@ def rotation_bound(
     sizes: Array,
     a_alpha: float,
     b_alpha: float,
+    alpha: Array | None = None,
 ) -> tuple[float, Array]:
     """The ELBO's dependence on R under W <- W R, z <- R^-1 z, with q(alpha) at its optimum, and its
-    gradient (derivation: ``docs/model.md``, "The rotation step").
+    gradient (derivation: ``docs/model.md``, "The rotation step"). With ``alpha`` (G, K) given (the
+    log-linear ARD's point estimates, held fixed), the last sum is
+    ``- sum_mk alpha_mk (R^T A_m R)_kk / 2`` instead.
 
     Up to a constant that does not depend on R::
 
@@ -601,18 +712,19 @@ def rotation_bound(
     _, logdet = np.linalg.slogdet(rotation)
     rotated_gram = inverse @ latent_gram @ inverse.T
     scale = np.einsum("ik,gij,jk->gk", rotation, expected_wtw, rotation)  # (G, K): (R^T A_m R)_kk
-    shape = a_alpha + sizes / 2.0
-    rate = b_alpha + scale / 2.0
     dims = float(np.sum(sizes))
-    value = (
-        -np.trace(rotated_gram) / 2.0
-        + (dims - weighted_steps) * logdet
-        - np.sum(shape[:, None] * np.log(rate))
-    )
+    value = -np.trace(rotated_gram) / 2.0 + (dims - weighted_steps) * logdet
+    if alpha is None:
+        shape = a_alpha + sizes[:, None] / 2.0
+        value -= np.sum(shape * np.log(b_alpha + scale / 2.0))
+        weight = shape / (b_alpha + scale / 2.0)  # d/d scale_mk of the alpha terms, times -2
+    else:
+        value -= np.sum(alpha * scale) / 2.0
+        weight = alpha
     gradient = (
         inverse.T @ rotated_gram
         + (dims - weighted_steps) * inverse.T
-        - np.einsum("gij,jk,gk->ik", expected_wtw, rotation, shape[:, None] / rate)
+        - np.einsum("gij,jk,gk->ik", expected_wtw, rotation, weight)
     )
     return float(value), gradient
 
@@ -620,7 +732,8 @@ def rotation_bound(
 def optimal_rotation(
     post: GFAPosterior, data: GFAData, priors: Priors, max_steps: int = vb_kernel.ROTATION_MAX_STEPS
 ) -> Array:
-    """The R (K, K) that maximises :func:`rotation_bound` for ``post``, searched from R = I by the
+    """The R (K, K) that maximises :func:`rotation_bound` for ``post`` (with alpha held fixed under
+    the log-linear ARD), searched from R = I by the
     compiled BFGS of :func:`groupps.algorithms.vb_kernel.optimal_rotation` with at most
     ``max_steps`` steps (CCAGFA uses L-BFGS from R = I too; the tests check this one against
     scipy's)."""
@@ -631,6 +744,7 @@ def optimal_rotation(
         data.grouping.sizes.astype(np.float64),
         priors.a_alpha,
         priors.b_alpha,
+        np.empty((0, 0)) if priors.ard_rank is None else post.alpha_mean,
         int(max_steps),
     )
 
@@ -678,12 +792,15 @@ def fit_posterior(
 
     With ``tol=None`` exactly ``max_sweeps`` sweeps run and the ELBO is still recorded. The sweeps
     are :func:`sweep` (with the rotation step if ``rotation``) followed by :func:`elbo`, run compiled
-    (:mod:`groupps.algorithms.vb_kernel`). The result's ``converged`` says whether the stop fired.
+    (:mod:`groupps.algorithms.vb_kernel`), except with the log-linear ARD (``priors.ard_rank``),
+    which runs the NumPy sweeps. The result's ``converged`` says whether the stop fired.
     """
     if max_sweeps < 1:
         raise ValueError(f"max_sweeps must be >= 1, got {max_sweeps}")
     if tol is not None and not tol >= 0:
         raise ValueError(f"tol must be >= 0 or None, got {tol}")
+    if priors.ard_rank is not None:
+        return _fit_numpy(post, data, priors, max_sweeps=max_sweeps, tol=tol, rotation=rotation)
     kernel_data = _kernel_data(data)
     sizes = kernel_data[4]
     # After the first sweep the Gamma shapes are these constants, so are their digamma and gammaln.
@@ -727,6 +844,24 @@ def fit_posterior(
     )
 
 
+def _converged(history: Sequence[float], tol: float | None) -> bool:
+    """The stopping rule of :func:`fit_posterior` after the sweeps whose ELBOs are ``history``."""
+    return (
+        tol is not None and len(history) > 1 and history[-1] - history[-2] <= tol * max(1.0, abs(history[-1]))
+    )
+
+
+def _fit_numpy(
+    post: GFAPosterior, data: GFAData, priors: Priors, *, max_sweeps: int, tol: float | None, rotation: bool
+) -> GFAPosterior:
+    """:func:`fit_posterior` by the NumPy sweeps."""
+    history: list[float] = []
+    while len(history) < max_sweeps and not _converged(history, tol):
+        post = sweep(post, data, priors, rotation=rotation)
+        history.append(elbo(post, data, priors))
+    return replace(post, elbo=tuple(history), converged=_converged(history, tol))
+
+
 def fit_group_factor_analysis(
     actions: ArrayLike,
     features: ArrayLike,
@@ -743,6 +878,8 @@ def fit_group_factor_analysis(
     max_sweeps: int = 200,
     tol: float | None = 1e-6,
     rotation: bool = True,
+    ard_rank: int | None = None,
+    ard_strength: float = 0.1,
     seed: int | np.random.Generator | None = 0,
 ) -> GFAPosterior:
     """Weighted group factor analysis of actions on features.
@@ -765,6 +902,8 @@ def fit_group_factor_analysis(
         when ``max_sweeps`` ran out before the ELBO's rise fell to ``tol``
     rotation : run the rotation step after every sweep (:func:`rotate`), which lets the ARD prune
         surplus factors and separate group-specific ones within tens of sweeps instead of thousands
+    ard_rank, ard_strength : the log-linear ARD of the paper's Eq. 11 (see :class:`Priors`); with
+        a rank, the NumPy sweeps run (slower than the compiled ones)
     seed : seeds the random initial W (entries N(0, 1/K))
 
     Returns
@@ -779,7 +918,10 @@ def fit_group_factor_analysis(
     m0 = np.zeros((d, p)) if m_prior is None else np.asarray(m_prior, dtype=np.float64)
     if m0.shape != (d, p):
         raise ValueError(f"m_prior must have shape ({d}, {p}), got {m0.shape}")
-    priors = Priors(m0, sigma2=sigma2, a_alpha=a_alpha, b_alpha=b_alpha, a_tau=a_tau, b_tau=b_tau)
+    priors = Priors(
+        m0, sigma2=sigma2, a_alpha=a_alpha, b_alpha=b_alpha, a_tau=a_tau, b_tau=b_tau,
+        ard_rank=ard_rank, ard_strength=ard_strength,
+    )  # fmt: skip
     rng = np.random.default_rng(seed)
     w0 = rng.standard_normal((d, int(latent_dim))) / np.sqrt(latent_dim)
     g = data.grouping.n_groups

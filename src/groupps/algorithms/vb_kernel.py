@@ -146,8 +146,11 @@ def _pass_over_rows(actions, predicted, step_weight, w_mean, z_mean, projection,
 
 
 @njit(cache=True)
-def _rotation_bound(rotation, latent_gram, weighted_steps, wtw, sizes, a_alpha, b_alpha, gradient):
-    """``vb.rotation_bound``: returns f(R) and writes df/dR into ``gradient`` (K, K)."""
+def _rotation_bound(
+    rotation, latent_gram, weighted_steps, wtw, sizes, a_alpha, b_alpha, fixed_alpha, gradient
+):
+    """``vb.rotation_bound``: returns f(R) and writes df/dR into ``gradient`` (K, K); ``fixed_alpha``
+    (G, K) is vb's ``alpha``, or empty (0, 0) for the Gamma ARD at its optimum."""
     g, k = wtw.shape[0], rotation.shape[0]
     inverse = np.linalg.inv(rotation)
     _, logdet = np.linalg.slogdet(rotation)
@@ -155,6 +158,7 @@ def _rotation_bound(rotation, latent_gram, weighted_steps, wtw, sizes, a_alpha, 
     free_dims = np.sum(sizes) - weighted_steps
     value = -np.trace(rotated_gram) / 2.0 + free_dims * logdet
     gradient[:] = inverse.T @ rotated_gram + free_dims * inverse.T
+    collapsed = fixed_alpha.shape[0] == 0
     for m in range(g):
         shape = a_alpha + sizes[m] / 2.0
         wtw_r = wtw[m] @ rotation
@@ -162,10 +166,15 @@ def _rotation_bound(rotation, latent_gram, weighted_steps, wtw, sizes, a_alpha, 
             scale = 0.0
             for i in range(k):
                 scale += rotation[i, c] * wtw_r[i, c]
-            rate = b_alpha + scale / 2.0
-            value -= shape * math.log(rate)
+            if collapsed:
+                rate = b_alpha + scale / 2.0
+                value -= shape * math.log(rate)
+                weight = shape / rate
+            else:
+                value -= fixed_alpha[m, c] * scale / 2.0
+                weight = fixed_alpha[m, c]
             for i in range(k):
-                gradient[i, c] -= shape * wtw_r[i, c] / rate
+                gradient[i, c] -= weight * wtw_r[i, c]
     return value
 
 
@@ -178,16 +187,18 @@ bound by at most this much relative to it: every sweep rotates again, so a nearl
 
 
 @njit(cache=True)
-def optimal_rotation(latent_gram, weighted_steps, wtw, sizes, a_alpha, b_alpha, max_steps):
-    """R (K, K) maximising ``vb.rotation_bound`` (arguments as there, ``wtw`` the (G, K, K)
-    E[W^(m)T W^(m)]), by BFGS on the K^2 entries from R = I with a backtracking (Armijo) line search,
-    the first step of length at most 1 and the inverse Hessian scaled after it (Nocedal & Wright,
-    Numerical Optimization, Eq. 6.20); at most ``max_steps`` steps."""
+def optimal_rotation(latent_gram, weighted_steps, wtw, sizes, a_alpha, b_alpha, fixed_alpha, max_steps):
+    """R (K, K) maximising ``vb.rotation_bound`` (arguments as for :func:`_rotation_bound`, ``wtw``
+    the (G, K, K) E[W^(m)T W^(m)]), by BFGS on the K^2 entries from R = I with a backtracking
+    (Armijo) line search, the first step of length at most 1 and the inverse Hessian scaled after
+    it (Nocedal & Wright, Numerical Optimization, Eq. 6.20); at most ``max_steps`` steps."""
     k = latent_gram.shape[0]
     n = k * k
     x = np.eye(k)
     gradient = np.empty((k, k))
-    value = _rotation_bound(x, latent_gram, weighted_steps, wtw, sizes, a_alpha, b_alpha, gradient)
+    value = _rotation_bound(
+        x, latent_gram, weighted_steps, wtw, sizes, a_alpha, b_alpha, fixed_alpha, gradient
+    )
     g = gradient.ravel().copy()
     inverse_hessian = np.eye(n) / max(1.0, np.sqrt(np.sum(g * g)))  # first step of length <= 1
     trial_gradient = np.empty((k, k))
@@ -204,7 +215,15 @@ def optimal_rotation(latent_gram, weighted_steps, wtw, sizes, a_alpha, b_alpha, 
             trial = x + step * direction.reshape(k, k)
             if abs(np.linalg.det(trial)) > 0.0:
                 trial_value = _rotation_bound(
-                    trial, latent_gram, weighted_steps, wtw, sizes, a_alpha, b_alpha, trial_gradient
+                    trial,
+                    latent_gram,
+                    weighted_steps,
+                    wtw,
+                    sizes,
+                    a_alpha,
+                    b_alpha,
+                    fixed_alpha,
+                    trial_gradient,
                 )
                 if np.isfinite(trial_value) and trial_value >= value + 1e-4 * step * slope:
                     accepted = True
@@ -367,7 +386,14 @@ def sweeps(
             for m in range(g):
                 wtw[m] = outer[m] + sizes[m] * w_cov[m]
             r = optimal_rotation(
-                latent_gram, weighted_steps, wtw, sizes, a_alpha, b_alpha, ROTATION_MAX_STEPS
+                latent_gram,
+                weighted_steps,
+                wtw,
+                sizes,
+                a_alpha,
+                b_alpha,
+                np.empty((0, 0)),
+                ROTATION_MAX_STEPS,
             )
             r_inverse_t = np.linalg.inv(r).T
             _, r_logdet = np.linalg.slogdet(r)

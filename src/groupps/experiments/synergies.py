@@ -1,16 +1,8 @@
-"""What GrouPS found: the factors of W, which groups each one is active in, and a figure of W.
+"""What GrouPS found: the factors of W, which groups each one is active in, how strongly they couple
+the groups, and a figure of W.
 
-The activity rule: the ARD prior gives the weights of factor k in group m the standard deviation
-``scale[m, k] = E[alpha_mk] ** -0.5``. Factor k is *active* in group m when
-``scale[m, k] >= threshold * scale.max()``. A factor active in two or more groups is *shared*, in
-exactly one *specific*, in none *off*; the effective latent dimension is the number of factors
-active anywhere.
-
-Why the default threshold is 0.3: a factor whose posterior mean weights are exactly zero in a group
-does not reach scale 0, because E[alpha] also sees the posterior variance of W. On the bimanual runs
-of the default profile such factors sit at 0.12 to 0.18 of the largest scale, so a threshold must be
-well above that to call them off; at 0.3, factors with weights under about a quarter of the strongest
-factor's are called off too.
+Factor activity follows the rule of :mod:`groupps.algorithms.activity`. A factor active in two or more
+groups is *shared*, in exactly one *specific*, in none *off*.
 """
 
 from __future__ import annotations
@@ -22,18 +14,7 @@ import numpy as np
 from matplotlib.figure import Figure
 from numpy.typing import ArrayLike, NDArray
 
-DEFAULT_THRESHOLD = 0.3
-
-
-def factor_activity(alpha: ArrayLike, threshold: float = DEFAULT_THRESHOLD) -> NDArray[np.bool_]:
-    """Which factors are active in which groups, shape (G, K), from E[alpha] (G, K)."""
-    a = np.asarray(alpha, dtype=np.float64)
-    if a.ndim != 2 or not np.all(np.isfinite(a)) or np.any(a <= 0):
-        raise ValueError(f"alpha must be a (G, K) array of finite positive values, got shape {a.shape}")
-    if not 0 < threshold <= 1:
-        raise ValueError(f"threshold must be in (0, 1], got {threshold}")
-    scale = a**-0.5
-    return scale >= threshold * scale.max()
+from groupps.algorithms.activity import DEFAULT_THRESHOLD, effective_latent_dim, factor_activity
 
 
 def classify(active: NDArray[np.bool_]) -> list[str]:
@@ -71,11 +52,6 @@ def activity_table(
         row.update({f"scale {label}": float(a[m, k] ** -0.5) for m, label in enumerate(labels)})
         rows.append(row)
     return rows
-
-
-def effective_latent_dim(alpha: ArrayLike, threshold: float = DEFAULT_THRESHOLD) -> int:
-    """The number of factors active in at least one group."""
-    return int(factor_activity(alpha, threshold).any(axis=0).sum())
 
 
 def _latent_variance(
@@ -161,3 +137,16 @@ def synergy_figure(
     for boundary in np.cumsum(sizes)[:-1]:
         ax.axhline(boundary - 0.5, color="tab:red", linewidth=1.5)
     return fig
+
+
+__all__ = [
+    "DEFAULT_THRESHOLD",
+    "activity_table",
+    "classify",
+    "effective_latent_dim",
+    "factor_activity",
+    "group_coupling",
+    "group_members",
+    "shared_fraction",
+    "synergy_figure",
+]

@@ -1,12 +1,14 @@
-"""The rotation step's effect on GrouPS, side by side with GrouPS without it and CMA-ES (run on demand).
+"""The factor-model options of GrouPS side by side with the default and CMA-ES (run on demand).
 
-Ten seeds, 100 iterations, 30 rollouts (best 15) on the Fig. 4 task (``bimanual``, four groups),
+GrouPS without and with the rotation step, with K grown from 1 (``max_latent_dim``), with the
+log-linear ARD of Eq. 11 (``ard_rank``), and CMA-ES. Ten seeds, 100 iterations, 30 rollouts (best 15)
+on the Fig. 4 task (``bimanual``, four groups),
 ``bimanual-25`` (four groups) and ``synergy-30`` (the true grouping); each run is built by
 :class:`groupps.experiments.runner.RunSpec`, so its numbers are those of ``groupps run``. Writes one
-row per run to ``benchmarks/results/rotation_ablation.csv`` and the summary table (mean ± std over
-seeds, Welch's p against GrouPS without rotation) to ``benchmarks/results/rotation_ablation.md``:
+row per run to ``benchmarks/results/factor_model_ablation.csv`` and the summary table (mean ± std over
+seeds, Welch's p against GrouPS without rotation) to ``benchmarks/results/factor_model_ablation.md``:
 
-    python benchmarks/rotation_ablation.py [--seeds 10] [--workers 2]
+    python benchmarks/factor_model_ablation.py [--seeds 10] [--workers 2]
 
 Per GrouPS run it also records the VB sweeps used per update (the convergence stop at tol 1e-6, at
 most 20), the effective latent dimension of the final policy (factors active in some group, see
@@ -24,6 +26,7 @@ from pathlib import Path
 import numpy as np
 from scipy.stats import ttest_ind
 
+from groupps.algorithms import make_optimizer
 from groupps.algorithms.vb import fit_group_factor_analysis
 from groupps.experiments import store
 from groupps.experiments.backends import one_blas_thread
@@ -34,11 +37,19 @@ from groupps.tasks.synergy import subspace_angles_deg
 
 RESULTS = Path(__file__).parent / "results"
 TASKS = (("bimanual", "four"), ("bimanual-25", "four"), ("synergy-30", "true"))
-METHODS = (
-    ("GrouPS (default)", "groups", "default"),
-    ("GrouPS + rotation", "groups", "rotation"),
-    ("CMA-ES", "cmaes", "default"),
+METHODS: tuple[tuple[str, str, str, dict[str, object]], ...] = (
+    ("GrouPS (default)", "groups", "default", {}),
+    ("GrouPS + rotation", "groups", "rotation", {}),
+    (
+        "GrouPS + rotation, K grown from 1 (at most 12)",
+        "groups",
+        "rotation",
+        {"latent_dim": 1, "max_latent_dim": 12},
+    ),
+    ("GrouPS + rotation + rank-1 log-linear ARD", "groups", "rotation", {"ard_rank": 1}),
+    ("CMA-ES", "cmaes", "default", {}),
 )
+"""(label, algorithm, profile, keyword overrides of the profile)."""
 REFERENCE = "GrouPS (default)"
 
 
@@ -52,8 +63,8 @@ def warm_up() -> None:
         )  # fmt: skip
 
 
-def one_run(job: tuple[str, str, str, str, str, int]) -> dict[str, object]:
-    task_name, grouping, label, algorithm, profile, seed = job
+def one_run(job: tuple[str, str, str, str, str, dict[str, object], int]) -> dict[str, object]:
+    task_name, grouping, label, algorithm, profile, overrides, seed = job
     spec = RunSpec(
         task=task_name,
         algorithm=algorithm,
@@ -63,6 +74,11 @@ def one_run(job: tuple[str, str, str, str, str, int]) -> dict[str, object]:
     )
     with one_blas_thread():
         task, opt = spec.build()
+        if overrides:  # the same construction as RunSpec.build, with the overrides
+            opt = make_optimizer(
+                algorithm, task.features, opt.grouping, profile=profile, seed=np.random.SeedSequence(seed),
+                population_size=spec.rollouts, keep=spec.keep, **overrides,
+            )  # fmt: skip
         curve, sweeps, seconds = [], [], 0.0
         for _ in range(spec.iterations):
             controllers = opt.ask()
@@ -83,11 +99,13 @@ def one_run(job: tuple[str, str, str, str, str, int]) -> dict[str, object]:
         "final": curve[-1],
         "ms_per_tell": 1e3 * seconds / spec.iterations,
         "mean_sweeps": float(np.mean(sweeps)) if sweeps else "",
+        "latent_dim": "",
         "effective_k": "",
         "angle_deg": "",
         "activity_match": "",
     }
     if algorithm == "groups":
+        row["latent_dim"] = opt.latent_dim
         row["effective_k"] = effective_latent_dim(opt.alpha)
         if isinstance(task, SynergyTask):
             row["angle_deg"] = float(subspace_angles_deg(task.synergies, opt.w).max())
@@ -101,8 +119,8 @@ def table(rows: list[dict[str, object]]) -> str:
     """The markdown summary of the per-run rows."""
     lines = [
         "| task | method | iter 25 | iter 50 | iter 100 | p vs GrouPS (default) | sweeps per update "
-        "| effective K | angle (deg) | activity match | ms per tell |",
-        "|---|---|---|---|---|---|---|---|---|---|---|",
+        "| final K | effective K | angle (deg) | activity match | ms per tell |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
 
     def stat(values: list[float]) -> str:
@@ -111,7 +129,7 @@ def table(rows: list[dict[str, object]]) -> str:
     for task_name, _ in TASKS:
         mine = [r for r in rows if r["task"] == task_name]
         reference = [float(r["final"]) for r in mine if r["method"] == REFERENCE]
-        for label, _, _ in METHODS:
+        for label, *_ in METHODS:
             runs = [r for r in mine if r["method"] == label]
             if not runs:
                 continue
@@ -126,7 +144,8 @@ def table(rows: list[dict[str, object]]) -> str:
             lines.append(
                 f"| {task_name} | {label} | {stat([float(r['at25']) for r in runs])} "
                 f"| {stat([float(r['at50']) for r in runs])} | {stat(final)} | {p} "
-                f"| {optional('mean_sweeps')} | {optional('effective_k')} | {optional('angle_deg')} "
+                f"| {optional('mean_sweeps')} | {optional('latent_dim')} | {optional('effective_k')} "
+                f"| {optional('angle_deg')} "
                 f"| {f'{sum(match)} of {len(match)}' if match else ''} | {optional('ms_per_tell')} |"
             )
     return "\n".join(lines) + "\n"
@@ -138,9 +157,9 @@ def main() -> None:
     parser.add_argument("--workers", type=int, default=2)
     args = parser.parse_args()
     jobs = [
-        (task_name, grouping, label, algorithm, profile, seed)
+        (task_name, grouping, label, algorithm, profile, overrides, seed)
         for task_name, grouping in TASKS
-        for label, algorithm, profile in METHODS
+        for label, algorithm, profile, overrides in METHODS
         for seed in range(args.seeds)
     ]
     with Pool(args.workers, initializer=warm_up) as pool:
@@ -150,9 +169,9 @@ def main() -> None:
             print(f"\r{i}/{len(jobs)} runs", end="", flush=True)
     print()
     RESULTS.mkdir(exist_ok=True)
-    store.write_csv(RESULTS / "rotation_ablation.csv", rows, list(rows[0]))
+    store.write_csv(RESULTS / "factor_model_ablation.csv", rows, list(rows[0]))
     summary = table(rows)
-    (RESULTS / "rotation_ablation.md").write_text(summary)
+    (RESULTS / "factor_model_ablation.md").write_text(summary)
     print(summary)
 
 
