@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import argparse
+import ast
+import json
 import os
 import sys
 from collections.abc import Callable, Iterator, Sequence
@@ -15,6 +17,7 @@ from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, T
 from rich.table import Table
 
 from groupps.algorithms import ALGORITHMS, uses_groups
+from groupps.algorithms.cmaes import check_options
 from groupps.experiments import store
 from groupps.experiments.animation import animate_run
 from groupps.experiments.backends import BACKENDS, Backend, make_backend
@@ -77,6 +80,15 @@ def _parser() -> argparse.ArgumentParser:
     run.add_argument(
         "--reuse", type=int, default=0, help="earlier samples told again with each iteration's new rollouts"
     )
+    run.add_argument(
+        "--cma-option",
+        action="append",
+        default=[],
+        metavar="NAME=VALUE",
+        help="a pycma option for cmaes, sepcma or vkdcma, for example --cma-option CMA_elitist=True; "
+        "VALUE is a Python literal (a number, True, a quoted string, ...) or else taken as a string; "
+        "repeat for several",
+    )
     _add_common(run)
     rep = commands.add_parser("reproduce", help="reproduce one of the paper's experiments")
     rep.add_argument("name", help=f"one of: {', '.join(EXPERIMENTS)}, scaling")
@@ -131,6 +143,7 @@ def _run(args: argparse.Namespace, console: Console) -> None:
     if args.seeds < 1:
         raise ValueError(f"--seeds must be >= 1, got {args.seeds}")
     groupings = args.grouping or ["four" if uses_groups(args.algorithm) else NO_GROUPING]
+    cma_options = _cma_options(args.cma_option)
     runs = [
         RunSpec(
             task=args.task,
@@ -142,6 +155,7 @@ def _run(args: argparse.Namespace, console: Console) -> None:
             keep=args.keep,
             profile=args.profile,
             reuse=args.reuse,
+            cma_options=cma_options,
         )
         for grouping in groupings
         for seed in range(args.seeds)
@@ -155,6 +169,29 @@ def _run(args: argparse.Namespace, console: Console) -> None:
     metric = make_task(args.task).metric
     _print_summary(console, summarise(rows, metric), metric)
     console.print(f"wrote {args.out / 'results.csv'} and {len(runs)} run folders in {args.out / 'runs'}")
+
+
+def _cma_options(pairs: Sequence[str]) -> str:
+    """``--cma-option NAME=VALUE`` pairs as the JSON object of ``RunSpec.cma_options`` (``""`` for
+    none); names are checked against pycma's options, values read as Python literals."""
+    if not pairs:
+        return ""
+    options: dict[str, Any] = {}
+    for pair in pairs:
+        name, sep, text = pair.partition("=")
+        if not sep or not name:
+            raise ValueError(f"--cma-option takes NAME=VALUE, got {pair!r}")
+        try:
+            options[name] = ast.literal_eval(text)
+        except (ValueError, SyntaxError):
+            options[name] = text
+    check_options(options)
+    try:
+        return json.dumps(options, sort_keys=True)
+    except TypeError as error:
+        raise ValueError(
+            f"--cma-option values must be numbers, strings, booleans or lists: {error}"
+        ) from None
 
 
 def _sweep_options(

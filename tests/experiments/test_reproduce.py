@@ -19,7 +19,7 @@ def test_reproduce_fig4_at_a_tiny_size_writes_every_file(tmp_path):
     rows = read_csv(out / "results.csv")
     methods = {(r["algorithm"], r["grouping"]) for r in rows}
     assert methods == {key for key, _ in EXPERIMENTS["fig4"].methods}
-    assert len(rows) == 7 * 2 * 3
+    assert len(rows) == 9 * 2 * 3  # methods x seeds x (iterations + 1)
     summary = read_csv(out / "summary.csv")
     assert list(summary[0]) == [
         "method", "profile", "algorithm", "grouping", "seeds", "rollouts",
@@ -120,11 +120,13 @@ def test_scaling_at_a_tiny_size_writes_every_file(tmp_path):
     from groupps.experiments.scaling import scaling
 
     rows = scaling(tmp_path, seeds=2, iterations=1, families=("synergy",))
-    assert [r["task"] for r in rows][::5] == ["synergy", "synergy-30", "synergy-60", "synergy-120"]
+    assert [r["task"] for r in rows][::7] == ["synergy", "synergy-30", "synergy-60", "synergy-120"]
     summary = read_csv(tmp_path / "summary.csv")
     assert list(summary[0])[:4] == ["family", "task", "action_dim", "method"]
     matching = [s for s in summary if s["grouping"] == "true"]
     assert all(0 <= float(s["angle_deg"]) <= 90 and s["activity_match"] in ("0.0", "1.0") for s in matching)
-    assert all(s["angle_deg"] == "" for s in summary if s["algorithm"] in ("power", "cmaes"))
+    assert all(
+        s["angle_deg"] == "" for s in summary if s["algorithm"] in ("power", "cmaes", "sepcma", "vkdcma")
+    )
     for name in ("scaling.png", "scaling.pdf", "synergy-60/results.csv", "synergy-60/synergy-60.png"):
         assert (tmp_path / name).stat().st_size > 0

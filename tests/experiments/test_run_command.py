@@ -65,6 +65,12 @@ def test_same_seed_same_numbers_whatever_the_workers(tmp_path):
         (["--grouping", "none"], "groups needs a grouping; bimanual has: one, arms"),
         (["--algorithm", "cmaes", "--reuse", "5"], "cmaes cannot be told reused samples"),
         (["--reuse", "31"], r"reuse must be an integer in 0..rollouts=30"),
+        (["--algorithm", "sepcma", "--cma-option", "CMA_diagnal=True"], "unknown pycma option 'CMA_diagnal'"),
+        (["--algorithm", "cmaes", "--cma-option", "CMA_elitist"], "--cma-option takes NAME=VALUE"),
+        (
+            ["--cma-option", "CMA_elitist=True"],
+            "pycma options apply to the CMA-ES family only, not to groups",
+        ),
     ],
 )
 def test_bad_input_is_an_error_and_writes_nothing(tmp_path, capsys, args, message):
@@ -82,3 +88,14 @@ def test_the_exploration_column_is_the_spread_the_method_samples_with(tmp_path):
     spreads = [float(r["exploration_rms"]) for r in rows if r["iteration"] != "0"]
     assert len(spreads) == 2 * 3
     np.testing.assert_allclose(spreads, np.sqrt(0.35), rtol=0.06)  # 10 x 12 x 11 samples each
+
+
+def test_pycma_options_reach_the_strategy_and_the_run_config(tmp_path):
+    args = ["run", *TINY, "--algorithm", "vkdcma", "--cma-option", "CMA_elitist=True", "--workers", "1"]
+    assert main([*args, "--cma-option", "tolfun=1e-12", "--out", str(tmp_path)]) == 0
+    config = (tmp_path / "runs" / "vkdcma-none-seed0" / "config.json").read_text()
+    assert '"cma_options": "{\\"CMA_elitist\\": true, \\"tolfun\\": 1e-12}"' in config
+    from groupps.experiments.runner import RunSpec
+
+    _, opt = RunSpec(algorithm="vkdcma", grouping="none", cma_options='{"CMA_elitist": true}').build()
+    assert opt.es.opts["CMA_elitist"] is True and type(opt.es.sm).__name__ == "GaussVkDSampler"

@@ -17,9 +17,12 @@ ALGORITHMS: dict[str, Any] = {
     "power": power,
     "enac": enac,
     "cmaes": cmaes,
+    "sepcma": cmaes.registry_entry("sep"),
+    "vkdcma": cmaes.registry_entry("vkd"),
 }
-"""Registry name -> module with ``PROFILES`` (name -> keyword arguments), ``USES_GROUPS`` and
-``build(features, grouping, **kwargs)``."""
+"""Registry name -> module (or namespace) with ``PROFILES`` (name -> keyword arguments),
+``USES_GROUPS`` and ``build(features, grouping, **kwargs)``; optional flags ``REUSES_SAMPLES``
+(default True) and ``TAKES_CMA_OPTIONS`` (default False: pycma options apply to the CMA-ES family)."""
 
 
 def algorithm_module(name: str) -> Any:
@@ -38,6 +41,11 @@ def uses_groups(name: str) -> bool:
 def reuses_samples(name: str) -> bool:
     """Whether the algorithm ``name`` can be told earlier iterations' samples with its new ones."""
     return bool(getattr(algorithm_module(name), "REUSES_SAMPLES", True))
+
+
+def takes_cma_options(name: str) -> bool:
+    """Whether the algorithm ``name`` is of the CMA-ES family and takes pycma options."""
+    return bool(getattr(algorithm_module(name), "TAKES_CMA_OPTIONS", False))
 
 
 def make_optimizer(
@@ -66,5 +74,6 @@ __all__ = [
     "algorithm_module",
     "make_optimizer",
     "reuses_samples",
+    "takes_cma_options",
     "uses_groups",
 ]

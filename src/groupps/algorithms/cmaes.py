@@ -1,11 +1,24 @@
-"""CMA-ES through pycma (the ``cma`` package), as a thin adapter to the ask/tell protocol."""
+"""CMA-ES and its restricted-covariance variants through pycma (the ``cma`` package), as thin
+adapters to the ask/tell protocol.
+
+The variants are configurations of pycma, not code of this library:
+
+- ``full``: CMA-ES with a full covariance matrix (Hansen's defaults);
+- ``sep``: sep-CMA-ES (Ros & Hansen, PPSN 2008), a diagonal covariance: pycma's ``CMA_diagonal``;
+- ``vkd``: VkD-CMA-ES (Akimoto & Hansen, GECCO 2016, PPSN 2016), the covariance
+  ``D (I + V V^T) D`` with k low-rank directions and an adaptive k: pycma's
+  ``cma.restricted_gaussian_sampler.GaussVkDSampler``. It is the closest published peer of GrouPS: a
+  low-rank plus diagonal Gaussian, like ``W W^T + diag(1/tau)``, adapted by ES rules, not VB.
+"""
 
 from __future__ import annotations
 
+from types import SimpleNamespace
 from typing import Any
 
 import cma
 import numpy as np
+from cma.restricted_gaussian_sampler import GaussVkDSampler
 from numpy.typing import ArrayLike, NDArray
 
 from groupps.algorithms.base import Optimizer
@@ -15,6 +28,7 @@ Array = NDArray[np.float64]
 
 USES_GROUPS = False
 REUSES_SAMPLES = False  # pycma must be told exactly the population it asked for
+TAKES_CMA_OPTIONS = True
 
 PROFILES: dict[str, dict[str, Any]] = {
     "paper": dict(initial_variance=10**1.5),
@@ -22,24 +36,56 @@ PROFILES: dict[str, dict[str, Any]] = {
 }
 """Initial variance per controller entry (sigma0^2); pycma's own defaults for everything else."""
 
+VARIANTS: dict[str, dict[str, Any]] = {
+    "full": {},
+    "sep": {"CMA_diagonal": True},
+    "vkd": GaussVkDSampler.extend_cma_options({}),
+}
+"""The pycma options that make each variant (see the module's documentation)."""
+
+VARIANT_PROFILES: dict[str, dict[str, dict[str, Any]]] = {
+    "full": PROFILES,
+    "sep": {"paper": dict(initial_variance=10**1.5), "default": dict(initial_variance=0.35)},
+    "vkd": {"paper": dict(initial_variance=10**1.5), "default": dict(initial_variance=1.0)},
+}
+"""Each variant's profiles: ``paper`` starts at the paper's initial variance (which it gives for every
+method), ``default`` at the best of the initial-variance grid that chose every method's default (Fig. 4
+task, 10 seeds, summed distance at iteration 100: sep 68.7 / 59.6 / 63.2 at 0.1 / 0.35 / 1.0; VkD
+58.4 / 50.3 / 32.9 / 76.3 at 0.1 / 0.35 / 1.0 / 3.0)."""
+
 
 class _GeneratorRandn:
-    """pycma's ``randn`` option drawing from a numpy Generator (a class, not a lambda, so that the
-    strategy can be pickled into a checkpoint together with the generator's state)."""
+    """pycma's ``randn`` drawing from a numpy Generator: ``randn(lam, n)`` for the strategy,
+    ``randn(n)`` for the VkD sampler (a class, not a lambda, so that the strategy can be pickled into
+    a checkpoint together with the generator's state)."""
 
     def __init__(self, rng: np.random.Generator) -> None:
         self.rng = rng
 
-    def __call__(self, lam: int, n: int) -> Array:
-        return self.rng.standard_normal((lam, n))
+    def __call__(self, *shape: int) -> Array:
+        return self.rng.standard_normal(shape)
+
+
+def check_options(options: dict[str, Any]) -> dict[str, Any]:
+    """``options`` if every key is a pycma option (``cma.CMAOptions``), else ``ValueError`` naming the
+    unknown ones and the closest known names."""
+    known = cma.CMAOptions()
+    unknown = [name for name in options if name not in known]
+    if unknown:
+        from difflib import get_close_matches
+
+        hints = {name: get_close_matches(name, list(known), n=3) for name in unknown}
+        detail = "; ".join(f"{name!r} (close: {', '.join(close) or 'none'})" for name, close in hints.items())
+        raise ValueError(f"unknown pycma option {detail}; see cma.CMAOptions() for the list")
+    return dict(options)
 
 
 class CMAES(Optimizer):
-    """CMA-ES over the flattened controller, starting at zero.
+    """CMA-ES (or one of its variants) over the flattened controller, starting at zero.
 
     CMA-ES ranks the rollouts itself, so it uses all H returns (it has no ``keep``); its mean is
-    pycma's distribution mean. Randomness comes from ``seed`` through pycma's ``randn`` option, so
-    runs do not touch numpy's global generator.
+    pycma's distribution mean. Randomness comes from ``seed`` through pycma's ``randn`` option (and
+    the VkD sampler's), so runs do not touch numpy's global generator.
 
     Parameters
     ----------
@@ -47,7 +93,8 @@ class CMAES(Optimizer):
     initial_variance : sigma0^2
     population_size : lambda, rollouts per :meth:`ask`
     seed : all randomness comes from it
-    options : further pycma options (``cma.CMAOptions``)
+    variant : ``"full"``, ``"sep"`` or ``"vkd"`` (see :data:`VARIANTS`)
+    options : further pycma options (``cma.CMAOptions``); an unknown name is a ``ValueError``
     """
 
     def __init__(
@@ -58,18 +105,26 @@ class CMAES(Optimizer):
         initial_variance: float = PROFILES["default"]["initial_variance"],
         population_size: int = 30,
         seed: int | np.random.SeedSequence | np.random.Generator | None = None,
+        variant: str = "full",
         options: dict[str, Any] | None = None,
     ) -> None:
         super().__init__(action_dim, n_features, population_size, seed)
         if not (np.isfinite(initial_variance) and initial_variance > 0):
             raise ValueError(f"initial_variance must be finite and > 0, got {initial_variance}")
+        if variant not in VARIANTS:
+            raise ValueError(f"unknown CMA-ES variant {variant!r}; known: {', '.join(VARIANTS)}")
+        self.variant = variant
+        randn = _GeneratorRandn(self.rng)
         opts = {
             "popsize": self.population_size,
-            "randn": _GeneratorRandn(self.rng),
+            "randn": randn,
             "seed": np.nan,  # pycma: do not reseed numpy's global generator
             "verbose": -9,
-            **(options or {}),
+            **VARIANTS[variant],
+            **check_options(options or {}),
         }
+        if opts.get("CMA_sampler") is GaussVkDSampler:
+            opts["CMA_sampler_options"] = {"randn": randn, **opts.get("CMA_sampler_options", {})}
         self.es = cma.CMAEvolutionStrategy(np.zeros(action_dim * n_features), np.sqrt(initial_variance), opts)
 
     @property
@@ -92,10 +147,33 @@ class CMAES(Optimizer):
         self.iteration += 1
 
     def policy(self) -> dict[str, Array]:
-        """M (D, p), the step size sigma and the covariance matrix C (D p, D p)."""
-        return {"M": self.mean, "sigma": np.array(self.es.sigma), "C": np.asarray(self.es.C)}
+        """M (D, p) and the step size sigma; for full CMA-ES the covariance matrix C (D p, D p), for
+        the variants the standard deviation of every coordinate ``stds`` (D p,) and for VkD its
+        ``D`` (D p,) and low-rank directions ``V`` (k, D p)."""
+        policy = {"M": self.mean, "sigma": np.array(self.es.sigma)}
+        if self.variant == "full":
+            return policy | {"C": np.asarray(self.es.C)}
+        policy["stds"] = np.asarray(self.es.stds, dtype=np.float64)
+        if self.variant == "vkd":
+            policy |= {"D": np.asarray(self.es.sm.D, dtype=np.float64), "V": np.asarray(self.es.sm.V)}
+        return policy
 
 
 def build(features: ArrayLike, grouping: Grouping, *, keep: int | None = None, **kwargs: Any) -> CMAES:
     """Registry constructor: the grouping only sets D; ``keep`` is ignored (CMA-ES ranks all H)."""
     return CMAES(grouping.action_dim, np.asarray(features).shape[1], **kwargs)
+
+
+def registry_entry(variant: str) -> SimpleNamespace:
+    """What the algorithm registry needs of a variant: its profiles, flags and constructor."""
+
+    def build_variant(features: ArrayLike, grouping: Grouping, **kwargs: Any) -> CMAES:
+        return build(features, grouping, variant=variant, **kwargs)
+
+    return SimpleNamespace(
+        PROFILES=VARIANT_PROFILES[variant],
+        USES_GROUPS=USES_GROUPS,
+        REUSES_SAMPLES=REUSES_SAMPLES,
+        TAKES_CMA_OPTIONS=True,
+        build=build_variant,
+    )

@@ -40,6 +40,16 @@ class Experiment:
     """Draws extra pictures from the output folder and the result rows, after the runs."""
 
 
+def cma_family(suffix: str = "") -> tuple[tuple[MethodKey, str], ...]:
+    """CMA-ES and its restricted-covariance variants, the peers of every comparison, with ``suffix``
+    appended to their labels."""
+    return (
+        (("cmaes", NO_GROUPING), f"CMA-ES (pycma){suffix}"),
+        (("sepcma", NO_GROUPING), f"sep-CMA-ES (pycma){suffix}"),
+        (("vkdcma", NO_GROUPING), f"VkD-CMA-ES (pycma){suffix}"),
+    )
+
+
 def _leg_lift(title: str, task: str) -> Experiment:
     """The paper's leg-lift protocol on a humanoid task: 10 new and 10 reused rollouts an iteration,
     the best 10 used, 3 seeds by default."""
@@ -51,7 +61,7 @@ def _leg_lift(title: str, task: str) -> Experiment:
             (("groups", "one"), "GrouPS, 1 group"),
             (("pepper", NO_GROUPING), "PePPEr"),
             (("power", NO_GROUPING), "PoWER"),
-            (("cmaes", NO_GROUPING), "CMA-ES (pycma), no reuse"),
+            *cma_family(", no reuse"),
         ),
         reference=("groups", "five"),
         rollouts=10,
@@ -73,7 +83,7 @@ EXPERIMENTS: dict[str, Experiment] = {
             (("pepper", NO_GROUPING), "PePPEr"),
             (("power", NO_GROUPING), "PoWER"),
             (("enac", NO_GROUPING), "episodic NAC"),
-            (("cmaes", NO_GROUPING), "CMA-ES (pycma)"),
+            *cma_family(),
         ),
         reference=("groups", "four"),
     ),

@@ -26,7 +26,7 @@ from typing import Any
 import numpy as np
 
 from groupps import checkpoint
-from groupps.algorithms import Optimizer, make_optimizer, reuses_samples, uses_groups
+from groupps.algorithms import Optimizer, make_optimizer, reuses_samples, takes_cma_options, uses_groups
 from groupps.experiments import store
 from groupps.experiments.backends import Backend, SerialBackend, one_blas_thread
 from groupps.grouping import Grouping
@@ -53,6 +53,22 @@ class RunSpec:
     reuse: int = 0
     """Samples drawn at random from the previous iteration's set and told again with the new ones
     (the paper's leg-lift protocol: 10 new, 10 reused, the best 10 of the 20 used)."""
+    cma_options: str = ""
+    """pycma options for the CMA-ES family, as a JSON object (``""``: none), for example
+    ``'{"CMA_elitist": true}'``; a string, so that the spec stays hashable and round-trips through
+    ``config.json``."""
+
+    def parsed_cma_options(self) -> dict[str, Any]:
+        """``cma_options`` as a dict; ``ValueError`` unless it is a JSON object."""
+        if not self.cma_options:
+            return {}
+        try:
+            options = json.loads(self.cma_options)
+        except json.JSONDecodeError as error:
+            raise ValueError(f"cma_options is not JSON: {error}") from None
+        if not isinstance(options, dict):
+            raise ValueError(f"cma_options must be a JSON object, got {self.cma_options!r}")
+        return options
 
     @property
     def name(self) -> str:
@@ -73,6 +89,9 @@ class RunSpec:
             raise ValueError(f"reuse must be an integer in 0..rollouts={self.rollouts}, got {self.reuse}")
         if self.reuse and not reuses_samples(self.algorithm):
             raise ValueError(f"{self.algorithm} cannot be told reused samples (reuse must be 0)")
+        cma_options = self.parsed_cma_options()
+        if cma_options and not takes_cma_options(self.algorithm):
+            raise ValueError(f"pycma options apply to the CMA-ES family only, not to {self.algorithm}")
         task = make_task(self.task)
         if hasattr(task, "rng"):  # the task's own randomness: a stream apart from the optimiser's
             task.rng = np.random.default_rng(np.random.SeedSequence([self.seed, 1]))
@@ -97,6 +116,7 @@ class RunSpec:
             seed=np.random.SeedSequence(self.seed),
             population_size=self.rollouts,
             keep=self.keep,
+            **({"options": cma_options} if cma_options else {}),
         )
         return task, optimizer
 

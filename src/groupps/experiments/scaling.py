@@ -2,9 +2,10 @@
 
 ``groupps reproduce scaling --out DIR`` runs, on every task of the bimanual family (6, 12, 25, 50
 links per arm) and of the synergy family (D = 16, 30, 60, 120), GrouPS with the task's matching
-grouping and with one group, PePPEr, PoWER and CMA-ES, all with the same rollout budget. It writes
-one experiment folder per task (as ``reproduce fig4`` does), and ``DIR/summary.csv`` and
-``DIR/scaling.png`` / ``.pdf``: the final metric against the number of action dimensions.
+grouping and with one group, PePPEr, PoWER, CMA-ES, sep-CMA-ES and VkD-CMA-ES, all with the same
+rollout budget. It writes one experiment folder per task (as ``reproduce fig4`` does), and
+``DIR/summary.csv`` and ``DIR/scaling.png`` / ``.pdf``: the final metric against the number of action
+dimensions.
 
 For the synergy tasks the summary also says how close each latent method's W came to the true
 synergies: the largest principal angle between span(W*) and W's dominant subspace, and for GrouPS
@@ -25,7 +26,7 @@ from matplotlib.ticker import NullFormatter
 from groupps.experiments import store
 from groupps.experiments.backends import Backend
 from groupps.experiments.figures import save_figure
-from groupps.experiments.reproduce import Experiment, run_experiment, specs
+from groupps.experiments.reproduce import Experiment, cma_family, run_experiment, specs
 from groupps.experiments.runner import NO_GROUPING, RunSpec, check_sweep, load_run
 from groupps.experiments.summary import MethodKey
 from groupps.experiments.synergies import factor_activity
@@ -46,7 +47,7 @@ def methods(matching: str) -> tuple[tuple[MethodKey, str], ...]:
         (("groups", "one"), "GrouPS, 1 group"),
         (("pepper", NO_GROUPING), "PePPEr"),
         (("power", NO_GROUPING), "PoWER"),
-        (("cmaes", NO_GROUPING), "CMA-ES (pycma)"),
+        *cma_family(),
     )
 
 
