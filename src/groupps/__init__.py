@@ -7,7 +7,7 @@ from groupps.features import gaussian_time_features
 from groupps.grouping import Grouping
 from groupps.tasks import BimanualReaching, SynergyTask, make_task
 
-__version__ = "0.1.0"
+__version__ = "0.2.0"
 
 __all__ = [
     "BimanualReaching",

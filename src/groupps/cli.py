@@ -9,6 +9,7 @@ import os
 import sys
 from collections.abc import Callable, Iterator, Sequence
 from contextlib import contextmanager
+from importlib.metadata import version
 from pathlib import Path
 from typing import Any
 
@@ -65,6 +66,7 @@ def _parser() -> argparse.ArgumentParser:
         description="Sample-efficient policy search in sparse latent spaces: GrouPS and baselines, "
         "the paper's experiments, and tools to look at what was learned.",
     )
+    parser.add_argument("--version", action="version", version=f"%(prog)s {version('groupps')}")
     commands = parser.add_subparsers(dest="command", required=True)
     run = commands.add_parser("run", help="run an algorithm on a task over several seeds")
     run.add_argument("--task", default="bimanual", help=f"one of: {', '.join(TASKS)}")

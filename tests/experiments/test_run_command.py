@@ -99,3 +99,16 @@ def test_pycma_options_reach_the_strategy_and_the_run_config(tmp_path):
 
     _, opt = RunSpec(algorithm="vkdcma", grouping="none", cma_options='{"CMA_elitist": true}').build()
     assert opt.es.opts["CMA_elitist"] is True and type(opt.es.sm).__name__ == "GaussVkDSampler"
+
+
+def test_version_is_the_package_metadatas(capsys):
+    from importlib.metadata import version
+
+    import groupps
+
+    with pytest.raises(SystemExit) as stop:
+        main(["--version"])
+    assert stop.value.code == 0
+    assert (
+        capsys.readouterr().out.strip() == f"groupps {version('groupps')}" == f"groupps {groupps.__version__}"
+    )

@@ -43,7 +43,7 @@ def natural_gradient(mean: Array, controllers: Array, returns: Array, variance: 
     psi = (controllers - mean).reshape(h, -1) / variance
     design = np.hstack([psi, np.ones((h, 1))])
     coefficients, *_ = np.linalg.lstsq(design, returns, rcond=None)
-    return coefficients[:-1].reshape(mean.shape)
+    return np.asarray(coefficients[:-1], dtype=np.float64).reshape(mean.shape)
 
 
 class ENAC(IsotropicSearch):

@@ -166,7 +166,7 @@ class GrouPS(Optimizer):
             raise ValueError(f"max_latent_dim must be None or an integer >= latent_dim, got {max_latent_dim}")
         self.max_latent_dim = None if max_latent_dim is None else int(max_latent_dim)
         # Validated here, so that bad hyperparameters fail before the first rollout.
-        self._hyper = dict(
+        self._hyper: dict[str, Any] = dict(
             sigma2=prior_variance,
             a_alpha=a_alpha,
             b_alpha=b_alpha,
@@ -242,7 +242,7 @@ class GrouPS(Optimizer):
             post, data, priors, max_sweeps=self.inner_iterations, tol=self.tol, rotation=self.rotation
         )
 
-    def policy(self) -> dict[str, Array]:
+    def policy(self) -> dict[str, NDArray[Any]]:
         """The current parameters: M (D, p), W (D, K), tau (G,), alpha (G, K), group_of (D,)."""
         return {
             "M": self.m.copy(),

@@ -32,7 +32,7 @@ def em_step(post: vb.GFAPosterior, data: vb.GFAData) -> vb.GFAPosterior:
     residual = data.actions - np.einsum("ntp,dp->ntd", data.features, post.m_mean)
     moment_w = np.einsum("nt,ntd,ntk->dk", data.step_weight, residual, post.z_mean)
     post = replace(post, w_mean=np.linalg.solve(vb.latent_gram(post, data), moment_w.T).T)
-    counts = data.grouping.sizes * data.weighted_steps
+    counts = np.asarray(data.grouping.sizes * data.weighted_steps, dtype=np.float64)
     return replace(post, tau_shape=counts, tau_rate=vb.expected_squared_residual(post, data))
 
 

@@ -21,6 +21,7 @@ from __future__ import annotations
 import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass, field, replace
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -423,7 +424,7 @@ def initial_posterior(
     if alpha.shape != (g, k) or not np.all(alpha > 0):
         raise ValueError(f"alpha must have shape ({g}, {k}) and be > 0")
     alpha_shape = priors.a_alpha + grouping.sizes / 2.0
-    tau_shape = priors.a_tau + grouping.sizes * data.weighted_steps / 2.0
+    tau_shape = np.asarray(priors.a_tau + grouping.sizes * data.weighted_steps / 2.0, dtype=np.float64)
     n, t = data.actions.shape[:2]
     m, w = np.ascontiguousarray(m), np.ascontiguousarray(w)
     z_mean, z_scale, w_cov = np.empty((n * t, k)), np.empty((k, k)), np.zeros((g, k, k))
@@ -490,8 +491,9 @@ def update_w(post: GFAPosterior, data: GFAData, priors: Priors) -> GFAPosterior:
     return replace(post, w_mean=mean, w_cov=cov)
 
 
-def update_z(post: GFAPosterior, data: GFAData, priors: Priors) -> GFAPosterior:
-    """q(z_ht) = N(mu_ht, s_ht S); the rollout weights cancel (paper Eqs. 22-24)."""
+def update_z(post: GFAPosterior, data: GFAData, priors: Priors | None) -> GFAPosterior:
+    """q(z_ht) = N(mu_ht, s_ht S); the rollout weights cancel (paper Eqs. 22-24). The priors do not
+    enter (``None`` is accepted, as PePPEr's EM passes)."""
     tau = post.tau_mean
     k = post.latent_dim
     scale = _spd_inverse(np.eye(k) + np.einsum("g,gkl->kl", tau, _expected_wtw(post, data)))
@@ -543,6 +545,8 @@ def update_low_rank_ard(post: GFAPosterior, data: GFAData, priors: Priors) -> GF
     w_sq = _expected_w_sq(post, data)
     sizes = data.grouping.sizes.astype(np.float64)
     g, k = w_sq.shape
+    if priors.ard_rank is None:
+        raise ValueError("update_low_rank_ard needs priors.ard_rank")
     rank = min(int(priors.ard_rank), g, k)
     start = post.ard if post.ard is not None and post.ard.u.shape == (g, rank) else None
     start = start or _low_rank_start(w_sq, sizes, rank)
@@ -599,7 +603,9 @@ def update_tau(
         squared_residual = expected_squared_residual(post, data)
     return replace(
         post,
-        tau_shape=priors.a_tau + data.grouping.sizes * data.weighted_steps / 2.0,
+        tau_shape=np.asarray(
+            priors.a_tau + data.grouping.sizes * data.weighted_steps / 2.0, dtype=np.float64
+        ),
         tau_rate=priors.b_tau + squared_residual / 2.0,
     )
 
@@ -655,8 +661,8 @@ def elbo(post: GFAPosterior, data: GFAData, priors: Priors, squared_residual: Ar
     alpha_mean = post.alpha_mean
     if post.ard is None:
         log_alpha = digamma(post.alpha_shape)[:, None] - np.log(post.alpha_rate)
-        alpha_cost = np.sum(
-            gamma_kl(post.alpha_shape[:, None], post.alpha_rate, priors.a_alpha, priors.b_alpha)
+        alpha_cost = float(
+            np.sum(gamma_kl(post.alpha_shape[:, None], post.alpha_rate, priors.a_alpha, priors.b_alpha))
         )
     else:  # point estimates: E[log alpha] = log alpha, and the prior of U and V in place of a KL
         log_alpha = post.ard.log_alpha
@@ -806,7 +812,7 @@ def fit_posterior(
     # After the first sweep the Gamma shapes are these constants, so are their digamma and gammaln.
     shapes = np.stack([priors.a_alpha + sizes / 2.0, priors.a_tau + sizes * data.weighted_steps / 2.0])
     shape_stats = np.stack([shapes, digamma(shapes), gammaln(shapes)], axis=1)
-    state = {
+    state: dict[str, Any] = {
         "m_mean": post.m_mean,
         "m_cov": post.m_cov,
         "w_mean": post.w_mean,

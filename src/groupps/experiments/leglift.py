@@ -17,11 +17,16 @@ def illustrate(out: Path, rows: Sequence[Mapping[str, Any]]) -> list[Path]:
     ``pose.png`` (the end of the hold, like the paper's Fig. 7) and ``motion.gif``."""
     from PIL import Image
 
+    from groupps.tasks.humanoid import HumanoidLegLift  # MuJoCo is an optional extra
+
     last = max(int(r["iteration"]) for r in rows)
     finals = [r for r in rows if r["grouping"] == "five" and int(r["iteration"]) == last]
     best = min(finals, key=lambda r: float(r["regret"]))
     _, policy = load_run(Path(out) / "runs" / f"groups-five-seed{best['seed']}")
-    frames = [Image.fromarray(f) for f in make_task(best["task"]).frames(policy["M"])]
+    task = make_task(best["task"])
+    if not isinstance(task, HumanoidLegLift):
+        raise ValueError(f"the leg-lift pictures need a humanoid task, not {best['task']!r}")
+    frames = [Image.fromarray(f) for f in task.frames(policy["M"])]
     pose, gif = io.BytesIO(), io.BytesIO()
     frames[-1].save(pose, format="PNG")
     frames[0].save(gif, format="GIF", save_all=True, append_images=frames[1:], duration=100, loop=0)

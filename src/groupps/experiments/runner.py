@@ -189,11 +189,10 @@ def run(
     for iteration in range(len(rows), spec.iterations + 1):
         controllers = optimizer.ask()
         exploration = float(np.sqrt(np.mean((controllers - optimizer.mean) ** 2)))
-        if getattr(task, "state_features", False):  # the task hands back the features it saw
-            returns, seen = task.rollout(controllers)
-        else:
-            returns, seen = task.rollout(controllers), None
-        told = (controllers, returns, seen)
+        outcome = task.rollout(controllers)
+        # a task with state features hands back the features it saw with the returns
+        returns, seen = outcome if isinstance(outcome, tuple) else (outcome, None)
+        told: tuple[Any, ...] = (controllers, returns, seen)
         if spec.reuse and previous is not None:
             pick = reuse_rng.choice(previous[1].shape[0], size=spec.reuse, replace=False)
             told = tuple(

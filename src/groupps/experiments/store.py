@@ -31,7 +31,11 @@ def _atomic(path: Path, write: Callable[[IO[bytes]], None]) -> None:
 
 def write_bytes(path: Path, data: bytes) -> None:
     """Write ``data`` to ``path`` atomically."""
-    _atomic(Path(path), lambda handle: handle.write(data))
+
+    def write(handle: IO[bytes]) -> None:
+        handle.write(data)
+
+    _atomic(Path(path), write)
 
 
 def write_text(path: Path, text: str) -> None:
@@ -62,4 +66,6 @@ def read_csv(path: Path) -> list[dict[str, str]]:
 
 def write_npz(path: Path, arrays: Mapping[str, Any]) -> None:
     """Save arrays to ``path`` (.npz) atomically."""
-    _atomic(Path(path), lambda handle: np.savez(handle, **{k: np.asarray(v) for k, v in arrays.items()}))
+    named = {k: np.asarray(v) for k, v in arrays.items()}
+    # numpy's stub types **kwds as if they could be its allow_pickle flag
+    _atomic(Path(path), lambda handle: np.savez(handle, **named))  # type: ignore[arg-type]

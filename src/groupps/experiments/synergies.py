@@ -27,7 +27,7 @@ def group_members(group_of: ArrayLike, joint_names: Sequence[str]) -> dict[str, 
     """Short group names (``g1``, ``g2``, ...) and their joints, for example ``{"g1": "1l 2l 3l 4l"}``."""
     group_of = np.asarray(group_of)
     return {
-        f"g{m + 1}": " ".join(joint_names[d] for d in np.flatnonzero(group_of == m))
+        f"g{m + 1}": " ".join(joint_names[int(d)] for d in np.flatnonzero(group_of == m))
         for m in range(int(group_of.max()) + 1)
     }
 

@@ -3,16 +3,18 @@
 import re
 from collections.abc import Callable
 from functools import partial
+from typing import Any
 
 from groupps.tasks.base import Task, grouping_of
 from groupps.tasks.bimanual import BimanualReaching
 from groupps.tasks.synergy import SynergyTask
 
 
-def _humanoid(small_feet: bool = False, **kwargs) -> Task:
+def _humanoid(small_feet: bool = False, **kwargs: Any) -> Task:
     from groupps.tasks.humanoid import FIRST_VERSION, HumanoidLegLift  # MuJoCo is an optional extra
 
-    return HumanoidLegLift(**(FIRST_VERSION if small_feet else {}), **kwargs)
+    settings: dict[str, Any] = {**(FIRST_VERSION if small_feet else {}), **kwargs}
+    return HumanoidLegLift(**settings)
 
 
 TASKS: dict[str, Callable[[], Task]] = {

@@ -34,8 +34,11 @@ class Task(Protocol):
     groupings: dict[str, Grouping]
     metric: str
 
-    def rollout(self, controllers: NDArray[np.float64]) -> NDArray[np.float64]:
-        """Positive returns of controllers (H, D, p), shape (H,)."""
+    def rollout(
+        self, controllers: NDArray[np.float64]
+    ) -> NDArray[np.float64] | tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """Positive returns of controllers (H, D, p), shape (H,); a task with state features returns
+        them with the features each rollout saw, (H, T, p)."""
         ...
 
     def evaluate(self, controller: NDArray[np.float64]) -> dict[str, float]:

@@ -81,7 +81,12 @@ class GymTask:
         self.joint_names = tuple(f"a{i + 1}" for i in range(self.action_dim))
         self.groupings = {"one": Grouping.from_lists([list(range(self.action_dim))], "one")}
         if self.state_features:
-            bound = np.abs(np.asarray(self.env.observation_space.high, dtype=np.float64))
+            observations = self.env.observation_space
+            if not isinstance(observations, gymnasium.spaces.Box) or len(observations.shape) != 1:
+                raise ValueError(
+                    f"{env_id} has observation space {observations}; state features need a 1-D Box"
+                )
+            bound = np.abs(observations.high.astype(np.float64))
             self.obs_scale = np.where(np.isfinite(bound) & (bound > 0), bound, 1.0)
             n = self.obs_scale.size + 1
         else:
