@@ -9,6 +9,7 @@ import os
 import sys
 from collections.abc import Callable, Iterator, Sequence
 from contextlib import contextmanager
+from functools import partial
 from importlib.metadata import version
 from pathlib import Path
 from typing import Any
@@ -22,6 +23,7 @@ from groupps.algorithms.cmaes import check_options
 from groupps.experiments import store
 from groupps.experiments.animation import animate_run
 from groupps.experiments.backends import BACKENDS, Backend, make_backend
+from groupps.experiments.catalogue import algorithm_catalogue, task_catalogue
 from groupps.experiments.figures import save_figure
 from groupps.experiments.reproduce import EXPERIMENTS, experiment, reproduce, specs
 from groupps.experiments.runner import NO_GROUPING, RunSpec, check_sweep, load_run, run_sweep
@@ -36,14 +38,29 @@ from groupps.experiments.synergies import (
     shared_fraction,
     synergy_figure,
 )
-from groupps.tasks import TASKS, BimanualReaching, make_task
+from groupps.tasks import TASK_FORMS, TASKS, BimanualReaching, make_task
+
+
+class _HelpWithDefaults(argparse.ArgumentDefaultsHelpFormatter):
+    """Every option's help ends with its default, except where there is none to show (the help then
+    says what happens without the option)."""
+
+    def _get_help_string(self, action: argparse.Action) -> str | None:
+        if action.default is None or action.default == [] or isinstance(action.default, bool):
+            return action.help
+        return super()._get_help_string(action)
 
 
 def _add_common(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--profile", default="default", help="hyperparameter profile: default or paper")
-    parser.add_argument("--iterations", type=int, default=100)
     parser.add_argument(
-        "--seeds", type=int, help="runs with seeds 0..N-1 (default 10; 3 for the leg-lift experiments)"
+        "--profile",
+        default="default",
+        help="hyperparameter profile: default or paper for every algorithm (groups also has rotation; "
+        "'groupps list algorithms' shows each profile's settings)",
+    )
+    parser.add_argument("--iterations", type=int, default=100, help="updates per run")
+    parser.add_argument(
+        "--seeds", type=int, help="runs with seeds 0..N-1 (default: 10; 3 for the leg-lift experiments)"
     )
     parser.add_argument("--workers", type=int, default=min(2, os.cpu_count() or 1), help="processes")
     parser.add_argument(
@@ -52,9 +69,7 @@ def _add_common(parser: argparse.ArgumentParser) -> None:
         help="where runs execute (default: process with more than one worker, else serial)",
     )
     parser.add_argument("--address", help="the Ray cluster to join, for example auto (--backend ray)")
-    parser.add_argument(
-        "--checkpoint-every", type=int, default=10, help="save each run every N iterations (default 10)"
-    )
+    parser.add_argument("--checkpoint-every", type=int, default=10, help="save each run every N iterations")
     parser.add_argument(
         "--out", type=Path, required=True, help="output folder; run again to resume an interrupted sweep"
     )
@@ -68,14 +83,20 @@ def _parser() -> argparse.ArgumentParser:
     )
     parser.add_argument("--version", action="version", version=f"%(prog)s {version('groupps')}")
     commands = parser.add_subparsers(dest="command", required=True)
-    run = commands.add_parser("run", help="run an algorithm on a task over several seeds")
-    run.add_argument("--task", default="bimanual", help=f"one of: {', '.join(TASKS)}")
+    command = partial(commands.add_parser, formatter_class=_HelpWithDefaults)
+    run = command("run", help="run an algorithm on a task over several seeds")
+    run.add_argument(
+        "--task",
+        default="bimanual",
+        help=f"one of: {', '.join(TASKS)}; or {', '.join(TASK_FORMS)} ('groupps list tasks' describes them)",
+    )
     run.add_argument("--algorithm", default="groups", help=f"one of: {', '.join(ALGORITHMS)}")
     run.add_argument(
         "--grouping",
         nargs="+",
-        help=f"one or more of the task's named groupings (default: four; {NO_GROUPING!r} for methods "
-        "without groups)",
+        help="one or more of the task's named groupings (default: the task's own, for example four for "
+        f"bimanual, five for humanoid, true for the synergy tasks, one for gymnasium; {NO_GROUPING!r} "
+        "for methods without groups)",
     )
     run.add_argument("--rollouts", type=int, default=30, help="rollouts sampled per iteration")
     run.add_argument("--keep", type=int, default=15, help="best rollouts used for each update")
@@ -92,20 +113,23 @@ def _parser() -> argparse.ArgumentParser:
         "repeat for several",
     )
     _add_common(run)
-    rep = commands.add_parser("reproduce", help="reproduce one of the paper's experiments")
+    rep = command("reproduce", help="reproduce one of the paper's experiments")
     rep.add_argument("name", help=f"one of: {', '.join(EXPERIMENTS)}, scaling")
     _add_common(rep)
-    inspect = commands.add_parser("inspect", help="the synergies of a finished GrouPS run")
+    inspect = command("inspect", help="the synergies of a finished GrouPS run")
     inspect.add_argument("run", type=Path, help="a run folder, for example OUT/runs/groups-four-seed0")
     inspect.add_argument(
         "--threshold",
         type=float,
         default=DEFAULT_THRESHOLD,
         help="a factor is active in a group when its prior std E[alpha]^-1/2 is at least this fraction "
-        "of the largest (default %(default)s)",
+        "of the largest",
     )
-    animate = commands.add_parser("animate", help="the arms executing a finished run's mean policy")
+    animate = command("animate", help="the arms executing a finished run's mean policy")
     animate.add_argument("run", type=Path, help="a run folder")
+    listing = command("list", help="what exists: the tasks or the algorithms, with their settings")
+    listing.add_argument("what", choices=("tasks", "algorithms"))
+    listing.add_argument("--json", action="store_true", help="print JSON to standard output, for scripts")
     return parser
 
 
@@ -144,7 +168,9 @@ def _run(args: argparse.Namespace, console: Console) -> None:
     args.seeds = 10 if args.seeds is None else args.seeds
     if args.seeds < 1:
         raise ValueError(f"--seeds must be >= 1, got {args.seeds}")
-    groupings = args.grouping or ["four" if uses_groups(args.algorithm) else NO_GROUPING]
+    groupings = args.grouping or [
+        make_task(args.task).default_grouping if uses_groups(args.algorithm) else NO_GROUPING
+    ]
     cma_options = _cma_options(args.cma_option)
     runs = [
         RunSpec(
@@ -303,13 +329,48 @@ def _animate(args: argparse.Namespace, console: Console) -> None:
     console.print("wrote " + ", ".join(str(p) for p in written))
 
 
+def _list(args: argparse.Namespace, console: Console) -> None:
+    out = Console(width=max(Console().width, 120))  # standard output; tables too narrow fold
+    catalogue: Any = task_catalogue() if args.what == "tasks" else algorithm_catalogue()
+    if args.json:
+        print(json.dumps(catalogue, indent=2))
+        return
+    if args.what == "tasks":
+        table = Table(title="tasks (groupps run --task NAME [--grouping NAME]); * marks the default grouping")
+        for column in ("task", "D", "p", "T", "metric", "grouping", "groups (joints)"):
+            table.add_column(column, no_wrap=column != "groups (joints)")
+        for entry in catalogue["tasks"]:
+            if not entry["available"]:
+                table.add_row(entry["name"], "", "", "", "", "", f"unavailable here: {entry['reason']}")
+                continue
+            sizes = [str(entry[key]) for key in ("action_dim", "features", "steps")]
+            for i, (label, groups) in enumerate(entry["groupings"].items()):
+                first = [entry["name"], *sizes, entry["metric"]] if i == 0 else [""] * 5
+                mark = "*" if label == entry["default_grouping"] else ""
+                table.add_row(*first, label + mark, " | ".join(" ".join(group) for group in groups))
+            table.add_section()
+        out.print(table)
+        out.print("\n".join(f"{form}: {text}" for form, text in catalogue["forms"].items()))
+        return
+    table = Table(title="algorithms (groupps run --algorithm NAME --profile PROFILE)")
+    for column in ("algorithm", "groups", "profile", "settings"):
+        table.add_column(column, no_wrap=column != "settings")
+    for entry in catalogue:
+        for profile, settings in entry["profiles"].items():
+            text = ", ".join(
+                f"{k}={v:.4g}" if isinstance(v, float) else f"{k}={v}" for k, v in settings.items()
+            )
+            table.add_row(entry["name"], "yes" if entry["uses_groups"] else "no", profile, text)
+    out.print(table)
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``groupps`` command; returns the exit status."""
     args = _parser().parse_args(argv)
     console = Console(stderr=True)
     if not console.is_terminal:
         console.width = 120  # rich's default of 80 would fold the summary table in logs
-    commands = {"run": _run, "reproduce": _reproduce, "inspect": _inspect, "animate": _animate}
+    commands = {"run": _run, "reproduce": _reproduce, "inspect": _inspect, "animate": _animate, "list": _list}
     try:
         commands[args.command](args, console)
     except ValueError as error:

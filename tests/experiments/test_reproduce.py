@@ -45,7 +45,8 @@ def test_zero_seeds_is_an_error_not_the_default(tmp_path, capsys, name):
 
 def test_unknown_experiment_writes_nothing(tmp_path, capsys):
     assert main(["reproduce", "fig9", "--out", str(tmp_path / "x")]) == 2
-    assert "unknown experiment 'fig9'; known: fig4" in capsys.readouterr().err
+    err = " ".join(capsys.readouterr().err.split())
+    assert "unknown experiment 'fig9' (did you mean 'fig6' or 'fig5' or 'fig4'?); known: fig4" in err
     assert not (tmp_path / "x").exists()
 
 

@@ -10,6 +10,7 @@ from groupps.algorithms import cmaes, enac, groups, pepper, power
 from groupps.algorithms.base import Optimizer, lookup_profile
 from groupps.algorithms.groups import GrouPS
 from groupps.grouping import Grouping
+from groupps.names import unknown_name
 
 ALGORITHMS: dict[str, Any] = {
     "groups": groups,
@@ -30,7 +31,7 @@ def algorithm_module(name: str) -> Any:
     try:
         return ALGORITHMS[name]
     except KeyError:
-        raise ValueError(f"unknown algorithm {name!r}; known: {', '.join(ALGORITHMS)}") from None
+        raise unknown_name("algorithm", name, ALGORITHMS) from None
 
 
 def uses_groups(name: str) -> bool:

@@ -19,6 +19,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from groupps import checkpoint
+from groupps.names import unknown_name
 from groupps.weighting import check_returns
 
 Array = NDArray[np.float64]
@@ -112,4 +113,4 @@ def lookup_profile(profiles: Mapping[str, Mapping[str, Any]], name: str) -> dict
     try:
         return dict(profiles[name])
     except KeyError:
-        raise ValueError(f"unknown profile {name!r}; known: {', '.join(profiles)}") from None
+        raise unknown_name("profile", name, profiles) from None

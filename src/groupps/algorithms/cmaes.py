@@ -23,6 +23,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from groupps.algorithms.base import Optimizer
 from groupps.grouping import Grouping
+from groupps.names import unknown_name
 
 Array = NDArray[np.float64]
 
@@ -112,7 +113,7 @@ class CMAES(Optimizer):
         if not (np.isfinite(initial_variance) and initial_variance > 0):
             raise ValueError(f"initial_variance must be finite and > 0, got {initial_variance}")
         if variant not in VARIANTS:
-            raise ValueError(f"unknown CMA-ES variant {variant!r}; known: {', '.join(VARIANTS)}")
+            raise unknown_name("CMA-ES variant", variant, VARIANTS)
         self.variant = variant
         randn = _GeneratorRandn(self.rng)
         opts = {

@@ -18,6 +18,7 @@ from groupps.experiments.backends import Backend
 from groupps.experiments.figures import learning_curves, save_figure
 from groupps.experiments.runner import NO_GROUPING, RunSpec, run_sweep
 from groupps.experiments.summary import MethodKey, summarise
+from groupps.names import unknown_name
 from groupps.tasks import make_task
 
 
@@ -120,7 +121,7 @@ def experiment(name: str) -> Experiment:
     try:
         return EXPERIMENTS[name]
     except KeyError:
-        raise ValueError(f"unknown experiment {name!r}; known: {', '.join(EXPERIMENTS)}, scaling") from None
+        raise unknown_name("experiment", name, [*EXPERIMENTS, "scaling"]) from None
 
 
 def specs(exp: Experiment, *, seeds: int, iterations: int, profile: str) -> list[RunSpec]:

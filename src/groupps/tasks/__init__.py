@@ -5,6 +5,7 @@ from collections.abc import Callable
 from functools import partial
 from typing import Any
 
+from groupps.names import unknown_name
 from groupps.tasks.base import Task, grouping_of
 from groupps.tasks.bimanual import BimanualReaching
 from groupps.tasks.synergy import SynergyTask
@@ -35,6 +36,15 @@ and D/5 idle ones. ``humanoid-small-feet`` is the leg lift as its first versions
 soles, 8 time features, 1 rad per unit, a 1 s hold), on which no method lifts the leg and stays up."""
 
 
+TASK_FORMS: dict[str, str] = {
+    "bimanual-<n>": "the bimanual task with n links per arm (n >= 2), 2n action dimensions",
+    "gym:<env id>": "a gymnasium environment with a Box action space, on Gaussian time features",
+    "gym-state:<env id>": "a gymnasium environment with a Box action space and observation space, "
+    "on features of the state (the scaled observation and a bias)",
+}
+"""Task names that follow a pattern instead of being listed one by one."""
+
+
 def make_task(name: str) -> Task:
     """A new task by registry name; ``ValueError`` listing the known names otherwise."""
     if name in TASKS:
@@ -47,7 +57,7 @@ def make_task(name: str) -> Task:
         from groupps.tasks.gym import GymTask
 
         return GymTask(match.group(2), features="state" if match.group(1) else "time")
-    raise ValueError(f"unknown task {name!r}; known: {', '.join(TASKS)}")
+    raise unknown_name("task", name, [*TASKS, *TASK_FORMS])
 
 
-__all__ = ["TASKS", "BimanualReaching", "SynergyTask", "Task", "grouping_of", "make_task"]
+__all__ = ["TASKS", "TASK_FORMS", "BimanualReaching", "SynergyTask", "Task", "grouping_of", "make_task"]

@@ -8,6 +8,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from groupps.grouping import Grouping
+from groupps.names import unknown_name
 
 
 class Task(Protocol):
@@ -20,6 +21,8 @@ class Task(Protocol):
     action_dim : D
     joint_names : D labels of the action dimensions
     groupings : named partitions of the action dimensions
+    default_grouping : the name of the grouping to use when none is asked for: the one matching the
+        task's structure where it has one, else ``"one"``
     metric : the name of the headline metric reported by :meth:`evaluate` (lower is better)
 
     A task may list further keys of :meth:`evaluate` in ``extra_metrics`` to have them recorded.
@@ -32,6 +35,7 @@ class Task(Protocol):
     action_dim: int
     joint_names: tuple[str, ...]
     groupings: dict[str, Grouping]
+    default_grouping: str
     metric: str
 
     def rollout(
@@ -51,5 +55,4 @@ def grouping_of(task: Task, name: str) -> Grouping:
     try:
         return task.groupings[name]
     except KeyError:
-        known = ", ".join(task.groupings)
-        raise ValueError(f"unknown grouping {name!r} for task {task.name!r}; known: {known}") from None
+        raise unknown_name("grouping", name, task.groupings, f" for task {task.name!r}") from None

@@ -65,6 +65,7 @@ class BimanualReaching:
     """
 
     metric = "summed_distance"
+    default_grouping = "four"  # the paper's
 
     def __init__(self, n_links: int = N_LINKS) -> None:
         if int(n_links) != n_links or n_links < 2:

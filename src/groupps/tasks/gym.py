@@ -49,6 +49,7 @@ class GymTask:
     """
 
     metric = "negative_return"
+    default_grouping = "one"
 
     def __init__(
         self,
@@ -73,7 +74,7 @@ class GymTask:
         space = self.env.action_space
         if not isinstance(space, gymnasium.spaces.Box) or len(space.shape) != 1:
             raise ValueError(f"{env_id} has action space {space}; a one-dimensional Box is needed")
-        self.name = f"gym:{env_id}"
+        self.name = f"gym-state:{env_id}" if features == "state" else f"gym:{env_id}"
         self.horizon = int(horizon)
         self.state_features = features == "state"
         self.low, self.high = space.low.astype(np.float64), space.high.astype(np.float64)

@@ -270,6 +270,7 @@ class HumanoidLegLift:
     """
 
     metric = "regret"
+    default_grouping = "five"
     extra_metrics = (
         "head_height_min",
         "left_foot_lift_max",

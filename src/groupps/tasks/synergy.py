@@ -56,6 +56,7 @@ class SynergyTask:
     """
 
     metric = "relative_error"
+    default_grouping = "true"
 
     def __init__(
         self,
