@@ -1,0 +1,79 @@
+"""Markdown tables for the README from an experiment's summary.csv, so that no result is typed by hand.
+
+    python scripts/summary_table.py OUT/fig4/summary.csv           # one row per method
+    python scripts/summary_table.py OUT/scaling/summary.csv        # one row per task, methods as columns
+
+The first form gives mean ± std at every recorded iteration and Welch's p at the last against the
+experiment's reference; the second, for ``reproduce scaling``, the final mean ± std with p against
+GrouPS with the matching grouping, the best mean of each row in bold.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+from pathlib import Path
+
+from groupps.experiments.store import read_csv
+
+
+def _number(value: float) -> str:
+    """Three significant digits, or a p-value's two (1e-6 and below in exponent form)."""
+    return f"{value:.3g}" if abs(value) >= 0.1 else f"{value:.2g}"
+
+
+def _p(value: str) -> str:
+    return "" if value == "" else _number(float(value))
+
+
+def experiment_table(rows: list[dict[str, str]]) -> str:
+    """One row per method: mean ± std at each iteration, and p at the last."""
+    metric = next(k.split("_mean@")[0] for k in rows[0] if "_mean@" in k)
+    iterations = [k.split("@")[1] for k in rows[0] if k.startswith(f"{metric}_mean@")]
+    p_column = f"welch_p@{iterations[-1]}"
+    header = ["method", *(f"iter {i}" for i in iterations), f"p vs {rows[0]['reference']}"]
+    lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+    for row in rows:
+        cells = [
+            f"{_number(float(row[f'{metric}_mean@{i}']))} ± {_number(float(row[f'{metric}_std@{i}']))}"
+            for i in iterations
+        ]
+        lines.append("| " + " | ".join([row["method"], *cells, _p(row[p_column])]) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def _column(row: dict[str, str]) -> str:
+    """The scaling table's column of a row: the method, with the families' matching groupings as one."""
+    matching = row["algorithm"] == "groups" and row["grouping"] not in ("one", "none")
+    return "GrouPS, matching groups" if matching else row["method"]
+
+
+def scaling_table(rows: list[dict[str, str]]) -> str:
+    """One row per task, one column per method: final mean ± std (p vs the matching grouping)."""
+    methods = list(dict.fromkeys(_column(r) for r in rows))
+    tasks = list(dict.fromkeys(r["task"] for r in rows))
+    lines = ["| task | D | " + " | ".join(methods) + " |", "|" + "---|" * (len(methods) + 2)]
+    for task in tasks:
+        mine = {_column(r): r for r in rows if r["task"] == task}
+        best = min(float(r["mean"]) for r in mine.values())
+        cells = []
+        for method in methods:
+            row = mine[method]
+            mean = float(row["mean"])
+            text = f"{_number(mean)} ± {_number(float(row['std']))}"
+            text = f"**{text}**" if math.isclose(mean, best) else text
+            p = _p(row["welch_p_vs_matching"])
+            cells.append(f"{text} ({p})" if p else text)
+        lines.append(f"| {task} | {mine[methods[0]]['action_dim']} | " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("summary", type=Path, help="an experiment's summary.csv")
+    rows = read_csv(parser.parse_args().summary)
+    print(scaling_table(rows) if "family" in rows[0] else experiment_table(rows), end="")
+
+
+if __name__ == "__main__":
+    main()
