@@ -8,6 +8,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 WeightTotal = Literal["one", "kept"]
+WeightScheme = Literal["returns", "rank"]
 
 
 def check_returns(returns: ArrayLike, n_rollouts: int) -> NDArray[np.float64]:
@@ -38,14 +39,24 @@ def check_keep(keep: int, population_size: int, minimum: int = 1) -> int:
     return int(keep)
 
 
+def rank_weights(keep: int) -> NDArray[np.float64]:
+    """CMA-ES's recombination weights for the ``keep`` best, best first, with mean 1, shape (keep,):
+    proportional to ``ln(keep + 1/2) - ln(i)`` for rank i = 1..keep (Hansen, "The CMA Evolution
+    Strategy: A Tutorial", 2016, Eq. 49 with mu = keep)."""
+    raw = np.log(keep + 0.5) - np.log(np.arange(1, keep + 1))
+    return raw / raw.mean()
+
+
 def best_rollouts(
-    returns: NDArray[np.float64], keep: int, total: WeightTotal = "one"
+    returns: NDArray[np.float64], keep: int, total: WeightTotal = "one", scheme: WeightScheme = "returns"
 ) -> tuple[NDArray[np.intp], NDArray[np.float64]]:
     """The indices of the ``keep`` best rollouts and their likelihood weights.
 
-    The weight of kept rollout h is ``w_h = R_h / mean_kept(R)``; with ``total="one"`` it is divided
-    by the number kept, so all kept rollouts together count as one trajectory (the paper's sample
-    mean, Eq. 27); with ``total="kept"`` each counts as a full observation.
+    With ``scheme="returns"`` the weight of kept rollout h is ``w_h = R_h / mean_kept(R)`` (the
+    paper's); with ``scheme="rank"`` it is :func:`rank_weights` by rank, which no monotone transform
+    of the returns changes. With ``total="one"`` the weights are divided by the number kept, so all
+    kept rollouts together count as one trajectory (the paper's sample mean, Eq. 27); with
+    ``total="kept"`` each counts as a full observation.
 
     Returns
     -------
@@ -56,9 +67,11 @@ def best_rollouts(
         raise ValueError(f"keep must be in 1..{returns.shape[0]}, got {keep}")
     if total not in ("one", "kept"):
         raise ValueError(f"total must be 'one' or 'kept', got {total!r}")
+    if scheme not in ("returns", "rank"):
+        raise ValueError(f"weights must be 'returns' or 'rank', got {scheme!r}")
     index = np.argsort(-returns, kind="stable")[:keep]
     kept = returns[index]
-    weights = kept / kept.mean()
+    weights = kept / kept.mean() if scheme == "returns" else rank_weights(keep)
     if total == "one":
         weights = weights / keep
     return index, weights

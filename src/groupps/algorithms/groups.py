@@ -11,9 +11,10 @@ from numpy.typing import ArrayLike, NDArray
 from groupps.algorithms import vb
 from groupps.algorithms.activity import effective_latent_dim
 from groupps.algorithms.base import Optimizer, lookup_profile
+from groupps.algorithms.step_size import CumulativeStepSize, effective_sample_size, whiten
 from groupps.features import check_features
 from groupps.grouping import Grouping, as_grouping
-from groupps.weighting import WeightTotal, best_rollouts, check_keep
+from groupps.weighting import WeightScheme, WeightTotal, best_rollouts, check_keep
 
 Array = NDArray[np.float64]
 
@@ -91,6 +92,13 @@ class GrouPS(Optimizer):
         (:func:`~groupps.algorithms.activity.effective_latent_dim` equals K), a factor is added with
         N(0, 1/tau_m) weights in group m, at the scale of the noise it then explores in place of;
         None keeps K fixed
+    weights : ``"returns"``: kept rollouts weighted by their returns (the paper's); ``"rank"``:
+        CMA-ES's weights by rank (:func:`~groupps.weighting.rank_weights`), invariant to any
+        monotone transform of the returns
+    step_size : ``"none"``; or ``"csa"``: a global scale sigma on W Z + E, adapted by cumulative
+        step-size adaptation on the path of mean shifts (:mod:`groupps.algorithms.step_size`). The
+        fit then sees the rollouts at unit scale, ``M + (K - M) / sigma``, and the mean moves by
+        sigma times the fitted shift (reused samples are rescaled with the current M and sigma)
     ard_rank : None for the Gamma ARD; r for the log-linear ARD of the paper's Eq. 11 with rank r
         (:class:`~groupps.algorithms.vb.LowRankARD`; its fit runs the NumPy sweeps, several times
         slower)
@@ -113,6 +121,8 @@ class GrouPS(Optimizer):
     # what optimisers pickled before these options existed (their checkpoints) ran
     rotation = False
     max_latent_dim = None
+    weights: WeightScheme = "returns"
+    step_size: CumulativeStepSize | None = None
 
     def __init__(
         self,
@@ -135,6 +145,8 @@ class GrouPS(Optimizer):
         rotation: bool = PROFILES["default"]["rotation"],
         max_latent_dim: int | None = None,
         ard_rank: int | None = None,
+        weights: WeightScheme = "returns",
+        step_size: str = "none",
         seed: int | np.random.SeedSequence | np.random.Generator | None = None,
     ) -> None:
         grouping = as_grouping(groups)
@@ -165,6 +177,14 @@ class GrouPS(Optimizer):
         ):
             raise ValueError(f"max_latent_dim must be None or an integer >= latent_dim, got {max_latent_dim}")
         self.max_latent_dim = None if max_latent_dim is None else int(max_latent_dim)
+        if weights not in ("returns", "rank"):
+            raise ValueError(f"weights must be 'returns' or 'rank', got {weights!r}")
+        if step_size not in ("none", "csa"):
+            raise ValueError(f"step_size must be 'none' or 'csa', got {step_size!r}")
+        self.weights = weights
+        self.step_size = (
+            None if step_size == "none" else CumulativeStepSize(grouping.action_dim * phi.shape[1])
+        )
         # Validated here, so that bad hyperparameters fail before the first rollout.
         self._hyper: dict[str, Any] = dict(
             sigma2=prior_variance,
@@ -189,13 +209,19 @@ class GrouPS(Optimizer):
         """M, the noise-free policy, shape (D, p)."""
         return self.m.copy()
 
+    @property
+    def sigma(self) -> float:
+        """The global scale of the exploration (1 without step-size control)."""
+        return 1.0 if self.step_size is None else self.step_size.sigma
+
     def ask(self) -> Array:
-        """H controllers ``W Z + M + E``, shape (H, D, p)."""
+        """H controllers ``M + sigma (W Z + E)``, shape (H, D, p)."""
         h, (d, p) = self.population_size, self.shape
         z = self.rng.standard_normal((h, self.latent_dim, p))
         noise_sd = 1.0 / np.sqrt(self.tau[self.grouping.group_of])
         e = self.rng.standard_normal((h, d, p)) * noise_sd[:, None]
-        return self.w @ z + self.m + e
+        # in this order, sigma = 1 gives exactly the numbers of W Z + M + E
+        return (self.w @ z) * self.sigma + self.m + e * self.sigma
 
     def tell(self, controllers: ArrayLike, returns: ArrayLike, features: ArrayLike | None = None) -> None:
         """Update from controllers (H, D, p) and positive returns (H,); H >= keep.
@@ -205,7 +231,9 @@ class GrouPS(Optimizer):
         k, r = self._check_told(controllers, returns)
         if k.shape[0] < self.keep:
             raise ValueError(f"tell needs at least keep={self.keep} rollouts, got {k.shape[0]}")
-        index, weights = best_rollouts(r, self.keep, self.weight_total)
+        index, weights = best_rollouts(r, self.keep, self.weight_total, self.weights)
+        if self.sigma != 1.0:  # the fit sees the search distribution at unit scale
+            k = self.m + (k - self.m) / self.sigma
         if features is None:
             # shared time features: the fit runs on p virtual steps, whatever T is
             data = vb.GFAData.from_controllers(k[index], self.features, weights, self.grouping)
@@ -217,7 +245,11 @@ class GrouPS(Optimizer):
             data = vb.GFAData.build(actions, phi[index], weights, self.grouping)
         post = self._fit(data)
         self.posterior = post
-        self.m = post.m_mean
+        shift, sigma = post.m_mean - self.m, self.sigma  # the shift is in units of sigma
+        self.m = post.m_mean if sigma == 1.0 else self.m + sigma * shift
+        if self.step_size is not None:  # whitened by the covariance that drew the rollouts
+            noise_variance = 1.0 / self.tau[self.grouping.group_of]
+            self.step_size.update(whiten(shift, self.w, noise_variance), effective_sample_size(weights))
         self.w = self.resize * post.w_mean
         self.tau = post.tau_mean / self.resize
         self.alpha = post.alpha_mean

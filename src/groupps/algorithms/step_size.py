@@ -1,0 +1,83 @@
+"""Cumulative step-size adaptation (CSA) for the latent-space search: a global scale sigma on the
+exploration, grown when successive mean shifts point the same way and shrunk when they cancel.
+
+Hansen & Ostermeier, "Completely derandomized self-adaptation in evolution strategies" (Evolutionary
+Computation, 2001), in the form of Hansen's tutorial ("The CMA Evolution Strategy: A Tutorial", 2016,
+Eqs. 43 and 44): with n the number of controller parameters, mu_eff the variance-effective number of
+kept rollouts and y the mean shift whitened by the search covariance that drew the rollouts,
+
+    p <- (1 - c) p + sqrt(c (2 - c) mu_eff) y
+    sigma <- sigma exp((c / d) (|p| / E|N(0, I_n)| - 1))
+
+Under random selection y ~ N(0, I / mu_eff), so |p| stays near E|N(0, I)| and sigma does not move;
+on a slope the shifts line up and sigma grows, near an optimum they cancel and it shrinks.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import NDArray
+
+Array = NDArray[np.float64]
+
+
+def effective_sample_size(weights: Array) -> float:
+    """mu_eff = (sum w)^2 / sum w^2 of recombination weights (any positive scale)."""
+    w = np.asarray(weights, dtype=np.float64)
+    return float(w.sum() ** 2 / np.sum(w**2))
+
+
+def whiten(shift: Array, w: Array, noise_variance: Array) -> Array:
+    """C^-1/2 applied to every column of ``shift`` (D, p), for the covariance of a controller column
+    ``C = W W^T + diag(noise_variance)``; W (D, K), noise_variance (D,). Returns (D, p)."""
+    covariance = w @ w.T + np.diag(noise_variance)
+    values, vectors = np.linalg.eigh(covariance)
+    return (vectors / np.sqrt(values)) @ (vectors.T @ shift)
+
+
+@dataclass
+class CumulativeStepSize:
+    """The state of CSA for ``dimension`` (n) parameters: the evolution path and sigma.
+
+    Attributes
+    ----------
+    dimension : n
+    sigma : the current global scale (1 at the start)
+    path : (n,) the evolution path p
+    """
+
+    dimension: int
+    sigma: float = 1.0
+    path: Array = field(default_factory=lambda: np.zeros(0))
+
+    def __post_init__(self) -> None:
+        if int(self.dimension) != self.dimension or self.dimension < 1:
+            raise ValueError(f"dimension must be an integer >= 1, got {self.dimension}")
+        if self.path.size == 0:
+            self.path = np.zeros(self.dimension)
+
+    @property
+    def expected_norm(self) -> float:
+        """E|N(0, I_n)|, by the usual approximation."""
+        n = self.dimension
+        return float(np.sqrt(n) * (1 - 1 / (4 * n) + 1 / (21 * n**2)))
+
+    def constants(self, mu_eff: float) -> tuple[float, float]:
+        """(c, d): the path's learning rate and the damping (tutorial Eq. 55)."""
+        n = self.dimension
+        c = (mu_eff + 2) / (n + mu_eff + 5)
+        d = 1 + 2 * max(0.0, np.sqrt((mu_eff - 1) / (n + 1)) - 1) + c
+        return c, d
+
+    def update(self, whitened_shift: Array, mu_eff: float) -> float:
+        """Move the path by the whitened mean shift (any shape with n entries, in units of sigma) and
+        return the new sigma."""
+        y = np.asarray(whitened_shift, dtype=np.float64).ravel()
+        if y.shape != (self.dimension,):
+            raise ValueError(f"the shift must have {self.dimension} entries, got {y.size}")
+        c, d = self.constants(mu_eff)
+        self.path = (1 - c) * self.path + np.sqrt(c * (2 - c) * mu_eff) * y
+        self.sigma *= float(np.exp((c / d) * (np.linalg.norm(self.path) / self.expected_norm - 1)))
+        return self.sigma

@@ -1,0 +1,117 @@
+"""Exploration that learns: rank weights and cumulative step-size adaptation, on cases with known
+answers, and the paper's and the default profile unchanged."""
+
+import numpy as np
+import pytest
+
+from groupps import BimanualReaching, GrouPS
+from groupps.algorithms.groups import profile
+from groupps.algorithms.step_size import CumulativeStepSize, effective_sample_size, whiten
+from groupps.features import gaussian_time_features
+from groupps.weighting import best_rollouts, rank_weights
+
+PHI = gaussian_time_features(15, np.linspace(0, 16, 5), 3.0)  # (T=15, p=5)
+
+
+def test_rank_weights_are_cmas_and_invariant_to_a_monotone_transform():
+    w = rank_weights(15)
+    raw = np.log(15.5) - np.log(np.arange(1, 16))
+    np.testing.assert_allclose(w, raw / raw.mean())
+    assert np.all(np.diff(w) < 0) and w[-1] > 0
+    returns = np.random.default_rng(0).uniform(0.1, 2.0, 30)
+    for transformed in (np.exp(5 * returns), returns**3 + 1e-9, np.log1p(returns)):
+        index, weights = best_rollouts(returns, 15, "kept", "rank")
+        other_index, other_weights = best_rollouts(transformed, 15, "kept", "rank")
+        np.testing.assert_array_equal(index, other_index)
+        np.testing.assert_array_equal(weights, other_weights)
+    assert not np.allclose(best_rollouts(returns, 15, "kept")[1], best_rollouts(returns**3, 15, "kept")[1])
+    assert effective_sample_size(w) == pytest.approx(w.sum() ** 2 / np.sum(w**2))
+
+
+def test_whitening_makes_samples_of_the_search_covariance_standard_normal():
+    rng = np.random.default_rng(1)
+    w, noise = rng.standard_normal((4, 2)), rng.uniform(0.1, 1.0, 4)
+    samples = w @ rng.standard_normal((2, 20000)) + np.sqrt(noise)[:, None] * rng.standard_normal((4, 20000))
+    np.testing.assert_allclose(np.cov(whiten(samples, w, noise)), np.eye(4), atol=0.05)
+
+
+def test_csa_keeps_sigma_under_random_selection():
+    """Shifts drawn as under random selection, N(0, I / mu_eff): sigma's log drifts by little."""
+    rng = np.random.default_rng(2)
+    logs = []
+    for _ in range(20):
+        csa = CumulativeStepSize(55)
+        for _ in range(100):
+            csa.update(rng.standard_normal(55) / np.sqrt(8.0), mu_eff=8.0)
+        logs.append(np.log(csa.sigma))
+    assert abs(np.mean(logs)) < 0.25
+
+
+def _run(returns_of, iterations=25, **kwargs):
+    opt = GrouPS(PHI, [[0, 1], [2]], latent_dim=2, seed=0, initial_variance=0.1, step_size="csa", **kwargs)
+    sigmas = [opt.sigma]
+    for _ in range(iterations):
+        k = opt.ask()
+        opt.tell(k, returns_of(k))
+        sigmas.append(opt.sigma)
+    return opt, np.array(sigmas)
+
+
+def test_csa_grows_sigma_on_a_linear_slope_and_shrinks_it_at_an_optimum():
+    slope = np.random.default_rng(3).standard_normal((3, 5))
+    _, growing = _run(lambda k: np.exp(np.einsum("dp,hdp->h", slope, k) / 10))
+    assert growing[-1] > 3.0 and np.all(np.diff(growing[5:]) > 0)
+    _, shrinking = _run(lambda k: np.exp(-np.sum(k**2, axis=(1, 2))))  # the optimum is the start, M = 0
+    assert shrinking[-1] < 0.5
+
+
+def test_sigma_scales_what_ask_draws_and_the_fit_sees_unit_scale():
+    slope = np.random.default_rng(3).standard_normal((3, 5))
+    opt, sigmas = _run(lambda k: np.exp(np.einsum("dp,hdp->h", slope, k) / 10), iterations=10)
+    k = np.stack([opt.ask() for _ in range(200)]).reshape(-1, 3, 5)
+    spread = (opt.w**2).sum(axis=1) + 1.0 / opt.tau[opt.grouping.group_of]  # per row at unit scale
+    np.testing.assert_allclose(k.var(axis=0).mean(axis=1), sigmas[-1] ** 2 * spread, rtol=0.1)
+
+
+def test_csa_checkpoint_resumes_exactly(tmp_path):
+    slope = np.random.default_rng(3).standard_normal((3, 5))
+
+    def returns_of(k):
+        return np.exp(np.einsum("dp,hdp->h", slope, k) / 10)
+
+    straight, _ = _run(returns_of, iterations=8, weights="rank")
+    opt, _ = _run(returns_of, iterations=4, weights="rank")
+    opt.save(tmp_path / "csa.ckpt")
+    resumed = GrouPS.load(tmp_path / "csa.ckpt")
+    for _ in range(4):
+        k = resumed.ask()
+        resumed.tell(k, returns_of(k))
+    np.testing.assert_array_equal(resumed.mean, straight.mean)
+    assert resumed.sigma == straight.sigma
+
+
+@pytest.mark.parametrize(
+    ("name", "expected_sum", "expected_distance"),
+    [("default", -6.188368012221909, 97.91446708167383), ("paper", -1.3384656107941995, 188.68229886923208)],
+)
+def test_the_paper_and_default_profiles_give_the_numbers_they_gave_before(
+    name, expected_sum, expected_distance
+):
+    """Five updates on the Fig. 4 task, seed 7: the values the code gave before rank weights and step
+    sizes existed (computed with the commit before them, cf5e2d6), to the last bit."""
+    task = BimanualReaching()
+    opt = GrouPS(task.features, task.groupings["four"], seed=7, **profile(name))
+    for _ in range(5):
+        k = opt.ask()
+        opt.tell(k, task.rollout(k))
+    assert float(np.sum(opt.mean)) == expected_sum
+    assert task.evaluate(opt.mean)["summed_distance"] == expected_distance
+
+
+def test_bad_exploration_settings():
+    with pytest.raises(ValueError, match="weights must be 'returns' or 'rank'"):
+        GrouPS(PHI, [[0, 1, 2]], weights="softmax")
+    with pytest.raises(ValueError, match="step_size must be 'none' or 'csa'"):
+        GrouPS(PHI, [[0, 1, 2]], step_size="tpa")
+    with pytest.raises(ValueError, match="the shift must have 4 entries"):
+        CumulativeStepSize(4).update(np.zeros(5), mu_eff=2.0)
