@@ -1,19 +1,24 @@
-"""The factor-model options of GrouPS side by side with the default and CMA-ES (run on demand).
+"""GrouPS's options side by side with its default and CMA-ES, on three tasks (run on demand).
 
-GrouPS without and with the rotation step, with K grown from 1 (``max_latent_dim``), with the
-log-linear ARD of Eq. 11 (``ard_rank``), and CMA-ES. Ten seeds, 100 iterations, 30 rollouts (best 15)
-on the Fig. 4 task (``bimanual``, four groups),
-``bimanual-25`` (four groups) and ``synergy-30`` (the true grouping); each run is built by
-:class:`groupps.experiments.runner.RunSpec`, so its numbers are those of ``groupps run``. Writes one
-row per run to ``benchmarks/results/factor_model_ablation.csv`` and the summary table (mean ± std over
-seeds, Welch's p against GrouPS without rotation) to ``benchmarks/results/factor_model_ablation.md``:
+Two studies, each ten seeds, 100 iterations, 30 rollouts (best 15) on the Fig. 4 task (``bimanual``,
+four groups), ``bimanual-25`` (four groups) and ``synergy-30`` (the true grouping); each run is built
+by :class:`groupps.experiments.runner.RunSpec`, so its numbers are those of ``groupps run``:
 
-    python benchmarks/factor_model_ablation.py [--seeds 10] [--workers 2]
+- ``factor-model``: the rotation step, K grown from 1 (``max_latent_dim``) and the log-linear ARD of
+  Eq. 11 (``ard_rank``);
+- ``exploration``: rank weights (``weights="rank"``), cumulative step-size adaptation
+  (``step_size="csa"``) and both.
+
+Writes one row per run to ``benchmarks/results/ablation-<study>.csv`` and the summary table (mean ±
+std over seeds, Welch's p against GrouPS's default) to ``ablation-<study>.md``:
+
+    python benchmarks/ablation.py factor-model|exploration [--seeds 10] [--workers 2]
 
 Per GrouPS run it also records the VB sweeps used per update (the convergence stop at tol 1e-6, at
-most 20), the effective latent dimension of the final policy (factors active in some group, see
-:mod:`groupps.experiments.synergies`) and, on the synergy task, the largest principal angle between
-span(W*) and W's dominant subspace and whether the active factors per group match the truth.
+most 20), K and the effective latent dimension of the final policy (factors active in some group,
+see :mod:`groupps.experiments.synergies`), the final step size sigma and, on the synergy task, the
+largest principal angle between span(W*) and W's dominant subspace and whether the active factors
+per group match the truth.
 """
 
 from __future__ import annotations
@@ -37,19 +42,31 @@ from groupps.tasks.synergy import subspace_angles_deg
 
 RESULTS = Path(__file__).parent / "results"
 TASKS = (("bimanual", "four"), ("bimanual-25", "four"), ("synergy-30", "true"))
-METHODS: tuple[tuple[str, str, str, dict[str, object]], ...] = (
-    ("GrouPS (default)", "groups", "default", {}),
-    ("GrouPS + rotation", "groups", "rotation", {}),
-    (
-        "GrouPS + rotation, K grown from 1 (at most 12)",
-        "groups",
-        "rotation",
-        {"latent_dim": 1, "max_latent_dim": 12},
-    ),
-    ("GrouPS + rotation + rank-1 log-linear ARD", "groups", "rotation", {"ard_rank": 1}),
-    ("CMA-ES", "cmaes", "default", {}),
-)
+Method = tuple[str, str, str, dict[str, object]]
 """(label, algorithm, profile, keyword overrides of the profile)."""
+DEFAULT: Method = ("GrouPS (default)", "groups", "default", {})
+CMAES: Method = ("CMA-ES", "cmaes", "default", {})
+STUDIES: dict[str, tuple[Method, ...]] = {
+    "factor-model": (
+        DEFAULT,
+        ("GrouPS + rotation", "groups", "rotation", {}),
+        (
+            "GrouPS + rotation, K grown from 1 (at most 12)",
+            "groups",
+            "rotation",
+            {"latent_dim": 1, "max_latent_dim": 12},
+        ),
+        ("GrouPS + rotation + rank-1 log-linear ARD", "groups", "rotation", {"ard_rank": 1}),
+        CMAES,
+    ),
+    "exploration": (
+        DEFAULT,
+        ("GrouPS + rank weights", "groups", "default", {"weights": "rank"}),
+        ("GrouPS + step-size control (CSA)", "groups", "default", {"step_size": "csa"}),
+        ("GrouPS + rank weights + CSA", "groups", "default", {"weights": "rank", "step_size": "csa"}),
+        CMAES,
+    ),
+}
 REFERENCE = "GrouPS (default)"
 
 
@@ -101,11 +118,13 @@ def one_run(job: tuple[str, str, str, str, str, dict[str, object], int]) -> dict
         "mean_sweeps": float(np.mean(sweeps)) if sweeps else "",
         "latent_dim": "",
         "effective_k": "",
+        "sigma": "",
         "angle_deg": "",
         "activity_match": "",
     }
     if algorithm == "groups":
         row["latent_dim"] = opt.latent_dim
+        row["sigma"] = opt.sigma
         row["effective_k"] = effective_latent_dim(opt.alpha)
         if isinstance(task, SynergyTask):
             row["angle_deg"] = float(subspace_angles_deg(task.synergies, opt.w).max())
@@ -115,12 +134,12 @@ def one_run(job: tuple[str, str, str, str, str, dict[str, object], int]) -> dict
     return row
 
 
-def table(rows: list[dict[str, object]]) -> str:
+def table(rows: list[dict[str, object]], methods: tuple[Method, ...]) -> str:
     """The markdown summary of the per-run rows."""
     lines = [
         "| task | method | iter 25 | iter 50 | iter 100 | p vs GrouPS (default) | sweeps per update "
-        "| final K | effective K | angle (deg) | activity match | ms per tell |",
-        "|---|---|---|---|---|---|---|---|---|---|---|---|",
+        "| final K | effective K | final sigma | angle (deg) | activity match | ms per tell |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
 
     def stat(values: list[float]) -> str:
@@ -129,7 +148,7 @@ def table(rows: list[dict[str, object]]) -> str:
     for task_name, _ in TASKS:
         mine = [r for r in rows if r["task"] == task_name]
         reference = [float(r["final"]) for r in mine if r["method"] == REFERENCE]
-        for label, *_ in METHODS:
+        for label, *_ in methods:
             runs = [r for r in mine if r["method"] == label]
             if not runs:
                 continue
@@ -145,6 +164,7 @@ def table(rows: list[dict[str, object]]) -> str:
                 f"| {task_name} | {label} | {stat([float(r['at25']) for r in runs])} "
                 f"| {stat([float(r['at50']) for r in runs])} | {stat(final)} | {p} "
                 f"| {optional('mean_sweeps')} | {optional('latent_dim')} | {optional('effective_k')} "
+                f"| {optional('sigma')} "
                 f"| {optional('angle_deg')} "
                 f"| {f'{sum(match)} of {len(match)}' if match else ''} | {optional('ms_per_tell')} |"
             )
@@ -153,13 +173,14 @@ def table(rows: list[dict[str, object]]) -> str:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("study", choices=list(STUDIES))
     parser.add_argument("--seeds", type=int, default=10)
     parser.add_argument("--workers", type=int, default=2)
     args = parser.parse_args()
     jobs = [
         (task_name, grouping, label, algorithm, profile, overrides, seed)
         for task_name, grouping in TASKS
-        for label, algorithm, profile, overrides in METHODS
+        for label, algorithm, profile, overrides in STUDIES[args.study]
         for seed in range(args.seeds)
     ]
     with Pool(args.workers, initializer=warm_up) as pool:
@@ -169,9 +190,9 @@ def main() -> None:
             print(f"\r{i}/{len(jobs)} runs", end="", flush=True)
     print()
     RESULTS.mkdir(exist_ok=True)
-    store.write_csv(RESULTS / "factor_model_ablation.csv", rows, list(rows[0]))
-    summary = table(rows)
-    (RESULTS / "factor_model_ablation.md").write_text(summary)
+    store.write_csv(RESULTS / f"ablation-{args.study}.csv", rows, list(rows[0]))
+    summary = table(rows, STUDIES[args.study])
+    (RESULTS / f"ablation-{args.study}.md").write_text(summary)
     print(summary)
 
 
