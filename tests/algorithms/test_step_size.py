@@ -6,6 +6,7 @@ import pytest
 
 from groupps import BimanualReaching, GrouPS
 from groupps.algorithms.groups import profile
+from groupps.algorithms.pepper import PePPEr
 from groupps.algorithms.step_size import CumulativeStepSize, effective_sample_size, whiten
 from groupps.features import gaussian_time_features
 from groupps.weighting import best_rollouts, rank_weights
@@ -115,3 +116,14 @@ def test_bad_exploration_settings():
         GrouPS(PHI, [[0, 1, 2]], step_size="tpa")
     with pytest.raises(ValueError, match="the shift must have 4 entries"):
         CumulativeStepSize(4).update(np.zeros(5), mu_eff=2.0)
+
+
+def test_pepper_takes_the_same_levers():
+    slope = np.random.default_rng(3).standard_normal((3, 5))
+    opt = PePPEr(
+        PHI, [[0, 1, 2]], latent_dim=2, seed=0, initial_variance=0.1, weights="rank", step_size="csa"
+    )
+    for _ in range(15):
+        k = opt.ask()
+        opt.tell(k, np.exp(np.einsum("dp,hdp->h", slope, k) / 10))
+    assert opt.weights == "rank" and opt.sigma > 2.0

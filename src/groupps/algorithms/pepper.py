@@ -12,6 +12,7 @@ from numpy.typing import ArrayLike
 from groupps.algorithms import vb
 from groupps.algorithms.groups import GrouPS
 from groupps.grouping import Grouping
+from groupps.weighting import WeightScheme
 
 USES_GROUPS = False  # one group by construction
 
@@ -43,8 +44,8 @@ class PePPEr(GrouPS):
     ----------
     features : (T, p) time features
     groups : only its number of action dimensions D is used: PePPEr has one group
-    latent_dim, population_size, keep, initial_variance, resize, seed : as for
-        :class:`~groupps.algorithms.groups.GrouPS`
+    latent_dim, population_size, keep, initial_variance, resize, weights, step_size, seed : as for
+        :class:`~groupps.algorithms.groups.GrouPS` (so that the exploration levers compare fairly)
     inner_iterations : EM iterations per update
     """
 
@@ -59,6 +60,8 @@ class PePPEr(GrouPS):
         initial_variance: float = PROFILES["default"]["initial_variance"],
         resize: float = PROFILES["default"]["resize"],
         inner_iterations: int = 20,
+        weights: WeightScheme = "returns",
+        step_size: str = "none",
         seed: int | np.random.SeedSequence | np.random.Generator | None = None,
     ) -> None:
         dim = groups.action_dim if isinstance(groups, Grouping) else sum(len(g) for g in groups)
@@ -72,6 +75,8 @@ class PePPEr(GrouPS):
             resize=resize,
             inner_iterations=inner_iterations,
             tol=None,
+            weights=weights,
+            step_size=step_size,
             seed=seed,
         )
 
