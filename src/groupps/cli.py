@@ -159,9 +159,9 @@ def _print_summary(console: Console, summary: list[dict[str, Any]], metric: str)
     console.print(table)
 
 
-def _backend(args: argparse.Namespace) -> Backend:
+def _backend(args: argparse.Namespace, console: Console) -> Backend:
     name = args.backend or ("process" if args.workers > 1 else "serial")
-    return make_backend(name, workers=args.workers, address=args.address)
+    return make_backend(name, workers=args.workers, address=args.address, notify=console.print)
 
 
 def _run(args: argparse.Namespace, console: Console) -> None:
@@ -189,7 +189,7 @@ def _run(args: argparse.Namespace, console: Console) -> None:
         for seed in range(args.seeds)
     ]
     check_sweep(runs)
-    backend = _backend(args)
+    backend = _backend(args, console)
     with _progress(console, f"{args.algorithm} on {args.task}", len(runs) * args.iterations) as advance:
         rows = run_sweep(
             runs, args.out, backend=backend, checkpoint_every=args.checkpoint_every, progress=advance
@@ -244,7 +244,7 @@ def _scaling(args: argparse.Namespace, console: Console) -> None:
     check_sweep(
         specs(experiments()[0][1], seeds=args.seeds, iterations=args.iterations, profile=args.profile)
     )
-    backend = _backend(args)
+    backend = _backend(args, console)
     with _progress(console, f"scaling ({args.profile})", len(runs) * args.iterations) as advance:
         rows = scaling(args.out, **_sweep_options(args, backend, advance))
     table = Table(title=f"final metric at iteration {args.iterations} (mean ± std over seeds)")
@@ -273,7 +273,7 @@ def _reproduce(args: argparse.Namespace, console: Console) -> None:
     args.seeds = exp.seeds if args.seeds is None else args.seeds
     runs = specs(exp, seeds=args.seeds, iterations=args.iterations, profile=args.profile)
     check_sweep(runs)  # before the progress bar, so that bad input shows only its error
-    backend = _backend(args)
+    backend = _backend(args, console)
     with _progress(console, f"{args.name} ({args.profile})", len(runs) * args.iterations) as advance:
         summary = reproduce(args.name, args.out, **_sweep_options(args, backend, advance))
     _print_summary(console, summary, make_task(exp.task).metric)
