@@ -8,6 +8,8 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from groupps.arrays import as_real_array
+
 
 def gaussian_time_features(
     n_steps: int,
@@ -56,7 +58,7 @@ def check_features(features: ArrayLike, n_features: int, n_rollouts: int | None 
         If the shape does not fit, an entry is not finite, or a step has an all-zero feature vector
         (the model scales its noise by phi . phi, which must be positive).
     """
-    phi = np.asarray(features, dtype=np.float64)
+    phi = as_real_array(features, "features")
     if phi.ndim not in (2, 3) or phi.shape[-1] != n_features:
         raise ValueError(
             f"features must have shape (T, {n_features}) or (N, T, {n_features}), got {phi.shape}"

@@ -7,6 +7,8 @@ from typing import Literal
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from groupps.arrays import as_real_array
+
 WeightTotal = Literal["one", "kept"]
 WeightScheme = Literal["returns", "rank"]
 
@@ -17,7 +19,7 @@ def check_returns(returns: ArrayLike, n_rollouts: int) -> NDArray[np.float64]:
     The weighted-likelihood methods treat a return as an (unnormalised) probability of success, so a
     return must be positive; transform other rewards first (for example ``exp(beta (R - max R))``).
     """
-    r = np.asarray(returns, dtype=np.float64)
+    r = as_real_array(returns, "returns")
     if r.shape != (n_rollouts,):
         raise ValueError(f"returns must have shape ({n_rollouts},), got {r.shape}")
     if not np.all(np.isfinite(r)):

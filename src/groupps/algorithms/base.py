@@ -19,6 +19,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from groupps import checkpoint
+from groupps.arrays import as_real_array
 from groupps.names import unknown_name
 from groupps.weighting import check_returns
 
@@ -98,7 +99,7 @@ class Optimizer(ABC):
 
     def _check_told(self, controllers: ArrayLike, returns: ArrayLike) -> tuple[Array, Array]:
         """Validate what :meth:`tell` received; returns float64 arrays."""
-        k = np.asarray(controllers, dtype=np.float64)
+        k = as_real_array(controllers, "controllers")
         if k.ndim != 3 or k.shape[1:] != self.shape:
             raise ValueError(
                 f"controllers must have shape (H, {self.action_dim}, {self.n_features}), got {k.shape}"

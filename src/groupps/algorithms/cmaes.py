@@ -133,18 +133,24 @@ class CMAES(Optimizer):
         """The distribution mean, shape (D, p)."""
         return np.asarray(self.es.mean, dtype=np.float64).reshape(self.shape).copy()
 
+    _asked = False  # checkpoints written before this flag existed were saved after a tell
+
     def ask(self) -> Array:
         """H controllers sampled by pycma, shape (H, D, p)."""
+        self._asked = True
         return np.asarray(self.es.ask(), dtype=np.float64).reshape(-1, *self.shape)
 
     def tell(self, controllers: ArrayLike, returns: ArrayLike, features: ArrayLike | None = None) -> None:
         """Pass the asked controllers (H, D, p) and their returns (H,) to pycma (which minimises -R)."""
         k, r = self._check_told(controllers, returns)
+        if not self._asked:
+            raise ValueError("CMA-ES must be told the controllers of its last ask: call ask first")
         if k.shape[0] != self.population_size:
             raise ValueError(
                 f"CMA-ES must be told all {self.population_size} asked controllers, got {k.shape[0]}"
             )
         self.es.tell(list(k.reshape(k.shape[0], -1)), list(-r))
+        self._asked = False
         self.iteration += 1
 
     def policy(self) -> dict[str, Array]:

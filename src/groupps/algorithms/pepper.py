@@ -23,6 +23,10 @@ PROFILES: dict[str, dict[str, Any]] = {
 """``paper``: resize sqrt(1.09), 20 EM iterations, 6 latent dimensions, initial variance 10^1.5."""
 
 
+MIN_NOISE_VARIANCE = 1e-100
+"""The floor of PePPEr's maximum-likelihood noise variance (see :func:`em_step`)."""
+
+
 def em_step(post: vb.GFAPosterior, data: vb.GFAData) -> vb.GFAPosterior:
     """One EM iteration: the E-step for z (``vb.update_z`` with point W), then maximum-likelihood
     M, W and tau. ``post.m_cov`` and ``post.w_cov`` stay zero (point estimates)."""
@@ -34,7 +38,11 @@ def em_step(post: vb.GFAPosterior, data: vb.GFAData) -> vb.GFAPosterior:
     moment_w = np.einsum("nt,ntd,ntk->dk", data.step_weight, residual, post.z_mean)
     post = replace(post, w_mean=np.linalg.solve(vb.latent_gram(post, data), moment_w.T).T)
     counts = np.asarray(data.grouping.sizes * data.weighted_steps, dtype=np.float64)
-    return replace(post, tau_shape=counts, tau_rate=vb.expected_squared_residual(post, data))
+    # With no spread left (every kept controller the same) the ML precision is infinite. The floor
+    # on the noise variance (1e-100, a noise sd of 1e-50: the same collapse, far below any exploration)
+    # keeps it finite, and far enough from overflow that tau W^T W stays finite in the next E-step.
+    residual = np.maximum(vb.expected_squared_residual(post, data), counts * MIN_NOISE_VARIANCE)
+    return replace(post, tau_shape=counts, tau_rate=residual)
 
 
 class PePPEr(GrouPS):

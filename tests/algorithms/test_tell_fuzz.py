@@ -1,0 +1,80 @@
+"""What tell is given, fuzzed: any shape, dtype and value is either used or refused with a
+ValueError that says what is wrong, for every optimiser."""
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+from hypothesis.extra import numpy as hnp
+
+from groupps.algorithms import ALGORITHMS, make_optimizer
+from groupps.features import gaussian_time_features
+from groupps.grouping import Grouping
+
+PHI = gaussian_time_features(6, np.linspace(0, 7, 3), 2.0)  # (T=6, p=3)
+GROUPING = Grouping.from_lists([[0], [1]])
+POPULATION, KEEP = 4, 2
+SETTINGS = {"power": dict(variance=0.1), "enac": dict(variance=0.1), "cmaes": {}, "sepcma": {}, "vkdcma": {}}
+
+DTYPES = [np.float64, np.float32, np.int64, np.bool_, np.complex128, np.str_, object]
+
+
+def _elements(dtype):
+    if dtype is object:
+        return st.sampled_from([None, "a", 1.0])
+    if dtype is np.str_:
+        return st.text(alphabet="ab1.", min_size=1, max_size=3)
+    return hnp.from_dtype(np.dtype(dtype))  # floats include nan and infinities
+
+
+def _arrays(shape):
+    """Arrays of any of DTYPES and values, of ``shape`` (a tuple or a strategy of tuples)."""
+    return st.sampled_from(DTYPES).flatmap(lambda dtype: hnp.arrays(dtype, shape, elements=_elements(dtype)))
+
+
+def _told():
+    """(controllers, returns): often valid, often of the wrong shape, dtype or values."""
+    n = st.sampled_from([POPULATION, KEEP - 1, POPULATION + 1])
+    controllers = st.one_of(
+        n.flatmap(lambda h: hnp.arrays(np.float64, (h, 2, 3), elements=st.floats(-3, 3))),
+        n.flatmap(lambda h: _arrays((h, 2, 3))),
+        _arrays(st.tuples(*[st.integers(0, 4)] * 3)),
+        _arrays(st.tuples(st.integers(0, 4))),
+    )
+    returns = st.one_of(
+        hnp.arrays(np.float64, (POPULATION,), elements=st.floats(0.1, 10)),
+        _arrays((POPULATION,)),
+        _arrays(st.tuples(st.integers(0, 5))),
+    )
+    return st.tuples(controllers, returns)
+
+
+def _is_valid(opt, controllers, returns):
+    """What tell must accept: real numbers of the right shapes, finite, returns positive."""
+    k, r = np.asarray(controllers), np.asarray(returns)
+    if k.dtype.kind not in "biuf" or r.dtype.kind not in "biuf":
+        return False
+    k, r = k.astype(np.float64), r.astype(np.float64)
+    n_ok = k.shape[0] == POPULATION if opt.__class__.__name__ == "CMAES" else k.shape[0] >= KEEP
+    return (
+        k.ndim == 3 and k.shape[1:] == (2, 3) and n_ok and r.shape == (k.shape[0],)
+        and bool(np.all(np.isfinite(k))) and bool(np.all(np.isfinite(r))) and bool(np.all(r > 0))
+    )  # fmt: skip
+
+
+@pytest.mark.parametrize("name", sorted(ALGORITHMS))
+@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(told=_told())
+def test_tell_uses_or_refuses_whatever_it_is_given(name, told):
+    controllers, returns = told
+    kwargs = SETTINGS.get(name, dict(initial_variance=0.1, latent_dim=1))
+    opt = make_optimizer(name, PHI, GROUPING, seed=0, population_size=POPULATION, keep=KEEP, **kwargs)
+    opt.ask()  # the protocol: tell what was asked for (CMA-ES refuses a tell without an ask)
+    before = opt.mean
+    if _is_valid(opt, controllers, returns):
+        opt.tell(controllers, returns)
+        assert np.all(np.isfinite(opt.mean))
+    else:
+        with pytest.raises(ValueError, match=r"controllers|returns|CMA-ES must be told|tell needs at least"):
+            opt.tell(controllers, returns)
+        np.testing.assert_array_equal(opt.mean, before)  # a refused tell changes nothing
