@@ -16,9 +16,7 @@ from __future__ import annotations
 from types import SimpleNamespace
 from typing import Any
 
-import cma
 import numpy as np
-from cma.restricted_gaussian_sampler import GaussVkDSampler
 from numpy.typing import ArrayLike, NDArray
 
 from groupps.algorithms.base import Optimizer
@@ -37,12 +35,21 @@ PROFILES: dict[str, dict[str, Any]] = {
 }
 """Initial variance per controller entry (sigma0^2); pycma's own defaults for everything else."""
 
-VARIANTS: dict[str, dict[str, Any]] = {
-    "full": {},
-    "sep": {"CMA_diagonal": True},
-    "vkd": GaussVkDSampler.extend_cma_options({}),
-}
-"""The pycma options that make each variant (see the module's documentation)."""
+VARIANTS = ("full", "sep", "vkd")
+
+
+def variant_options(variant: str) -> dict[str, Any]:
+    """The pycma options that make ``variant`` (see the module's documentation). pycma is imported
+    here, not with the module, because it takes a second to import (it imports scipy.stats and
+    matplotlib) and every command would pay for it."""
+    from cma.restricted_gaussian_sampler import GaussVkDSampler
+
+    if variant == "sep":
+        return {"CMA_diagonal": True}
+    if variant == "vkd":
+        return GaussVkDSampler.extend_cma_options({})
+    return {}
+
 
 VARIANT_PROFILES: dict[str, dict[str, dict[str, Any]]] = {
     "full": PROFILES,
@@ -70,6 +77,8 @@ class _GeneratorRandn:
 def check_options(options: dict[str, Any]) -> dict[str, Any]:
     """``options`` if every key is a pycma option (``cma.CMAOptions``), else ``ValueError`` naming the
     unknown ones and the closest known names."""
+    import cma
+
     known = cma.CMAOptions()
     unknown = [name for name in options if name not in known]
     if unknown:
@@ -94,7 +103,7 @@ class CMAES(Optimizer):
     initial_variance : sigma0^2
     population_size : lambda, rollouts per :meth:`ask`
     seed : all randomness comes from it
-    variant : ``"full"``, ``"sep"`` or ``"vkd"`` (see :data:`VARIANTS`)
+    variant : ``"full"``, ``"sep"`` or ``"vkd"`` (see :func:`variant_options`)
     options : further pycma options (``cma.CMAOptions``); an unknown name is a ``ValueError``
     """
 
@@ -121,11 +130,13 @@ class CMAES(Optimizer):
             "randn": randn,
             "seed": np.nan,  # pycma: do not reseed numpy's global generator
             "verbose": -9,
-            **VARIANTS[variant],
+            **variant_options(variant),
             **check_options(options or {}),
         }
-        if opts.get("CMA_sampler") is GaussVkDSampler:
+        if variant == "vkd":  # the VkD sampler draws with a randn of its own
             opts["CMA_sampler_options"] = {"randn": randn, **opts.get("CMA_sampler_options", {})}
+        import cma
+
         self.es = cma.CMAEvolutionStrategy(np.zeros(action_dim * n_features), np.sqrt(initial_variance), opts)
 
     @property
