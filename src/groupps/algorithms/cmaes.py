@@ -154,12 +154,12 @@ class CMAES(Optimizer):
     def tell(self, controllers: ArrayLike, returns: ArrayLike, features: ArrayLike | None = None) -> None:
         """Pass the asked controllers (H, D, p) and their returns (H,) to pycma (which minimises -R)."""
         k, r = self._check_told(controllers, returns)
-        if not self._asked:
-            raise ValueError("CMA-ES must be told the controllers of its last ask: call ask first")
         if k.shape[0] != self.population_size:
             raise ValueError(
                 f"CMA-ES must be told all {self.population_size} asked controllers, got {k.shape[0]}"
             )
+        if not self._asked:
+            raise ValueError("CMA-ES must be told the controllers of its last ask: call ask first")
         self.es.tell(list(k.reshape(k.shape[0], -1)), list(-r))
         self._asked = False
         self.iteration += 1
