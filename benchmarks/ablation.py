@@ -80,14 +80,15 @@ def warm_up() -> None:
         )  # fmt: skip
 
 
-def one_run(job: tuple[str, str, str, str, str, dict[str, object], int]) -> dict[str, object]:
-    task_name, grouping, label, algorithm, profile, overrides, seed = job
+def one_run(job: tuple[str, str, str, str, str, dict[str, object], int, int]) -> dict[str, object]:
+    task_name, grouping, label, algorithm, profile, overrides, seed, iterations = job
     spec = RunSpec(
         task=task_name,
         algorithm=algorithm,
         grouping=grouping if algorithm == "groups" else NO_GROUPING,
         seed=seed,
         profile=profile,
+        iterations=iterations,
     )
     with one_blas_thread():
         task, opt = spec.build()
@@ -134,11 +135,12 @@ def one_run(job: tuple[str, str, str, str, str, dict[str, object], int]) -> dict
     return row
 
 
-def table(rows: list[dict[str, object]], methods: tuple[Method, ...]) -> str:
+def table(rows: list[dict[str, object]], methods: tuple[Method, ...], iterations: int = 100) -> str:
     """The markdown summary of the per-run rows."""
     lines = [
-        "| task | method | iter 25 | iter 50 | iter 100 | p vs GrouPS (default) | sweeps per update "
-        "| final K | effective K | final sigma | angle (deg) | activity match | ms per tell |",
+        f"| task | method | iter 25 | iter 50 | iter {iterations} | p vs GrouPS (default) "
+        "| sweeps per update | final K | effective K | final sigma | angle (deg) | activity match "
+        "| ms per tell |",
         "|---|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
 
@@ -147,6 +149,8 @@ def table(rows: list[dict[str, object]], methods: tuple[Method, ...]) -> str:
 
     for task_name, _ in TASKS:
         mine = [r for r in rows if r["task"] == task_name]
+        if not mine:
+            continue
         reference = [float(r["final"]) for r in mine if r["method"] == REFERENCE]
         for label, *_ in methods:
             runs = [r for r in mine if r["method"] == label]
@@ -176,10 +180,13 @@ def main() -> None:
     parser.add_argument("study", choices=list(STUDIES))
     parser.add_argument("--seeds", type=int, default=10)
     parser.add_argument("--workers", type=int, default=2)
+    parser.add_argument("--iterations", type=int, default=100, help="a longer budget writes -<N> files")
+    parser.add_argument("--tasks", nargs="+", choices=[t for t, _ in TASKS], default=[t for t, _ in TASKS])
     args = parser.parse_args()
     jobs = [
-        (task_name, grouping, label, algorithm, profile, overrides, seed)
+        (task_name, grouping, label, algorithm, profile, overrides, seed, args.iterations)
         for task_name, grouping in TASKS
+        if task_name in args.tasks
         for label, algorithm, profile, overrides in STUDIES[args.study]
         for seed in range(args.seeds)
     ]
@@ -190,9 +197,10 @@ def main() -> None:
             print(f"\r{i}/{len(jobs)} runs", end="", flush=True)
     print()
     RESULTS.mkdir(exist_ok=True)
-    store.write_csv(RESULTS / f"ablation-{args.study}.csv", rows, list(rows[0]))
-    summary = table(rows, STUDIES[args.study])
-    (RESULTS / f"ablation-{args.study}.md").write_text(summary)
+    name = f"ablation-{args.study}" + ("" if args.iterations == 100 else f"-{args.iterations}")
+    store.write_csv(RESULTS / f"{name}.csv", rows, list(rows[0]))
+    summary = table(rows, STUDIES[args.study], args.iterations)
+    (RESULTS / f"{name}.md").write_text(summary)
     print(summary)
 
 

@@ -55,7 +55,8 @@ def _add_common(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--profile",
         default="default",
-        help="hyperparameter profile: default or paper for every algorithm (groups also has rotation; "
+        help="hyperparameter profile: default or paper for every algorithm (groups also has rotation and "
+        "adaptive; "
         "'groupps list algorithms' shows each profile's settings)",
     )
     parser.add_argument("--iterations", type=int, default=100, help="updates per run")

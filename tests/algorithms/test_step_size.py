@@ -127,3 +127,10 @@ def test_pepper_takes_the_same_levers():
         k = opt.ask()
         opt.tell(k, np.exp(np.einsum("dp,hdp->h", slope, k) / 10))
     assert opt.weights == "rank" and opt.sigma > 2.0
+
+
+def test_the_adaptive_profile_is_the_default_with_both_levers():
+    adaptive, default = profile("adaptive"), profile("default")
+    assert adaptive == {**default, "weights": "rank", "step_size": "csa"}
+    opt = GrouPS(PHI, [[0, 1], [2]], seed=0, **adaptive)
+    assert opt.weights == "rank" and opt.step_size is not None

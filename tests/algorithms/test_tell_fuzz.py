@@ -55,10 +55,17 @@ def _is_valid(opt, controllers, returns):
     if k.dtype.kind not in "biuf" or r.dtype.kind not in "biuf":
         return False
     k, r = k.astype(np.float64), r.astype(np.float64)
-    n_ok = k.shape[0] == POPULATION if opt.__class__.__name__ == "CMAES" else k.shape[0] >= KEEP
+    name = opt.__class__.__name__
+    if name == "CMAES":
+        n_ok = k.shape[0] == POPULATION  # pycma must be told exactly its population
+    elif name == "ENAC" and opt.selection == "all":
+        n_ok = k.shape[0] >= 1  # regresses on every rollout it is told
+    else:
+        n_ok = k.shape[0] >= KEEP
     return (
         k.ndim == 3 and k.shape[1:] == (2, 3) and n_ok and r.shape == (k.shape[0],)
         and bool(np.all(np.isfinite(k))) and bool(np.all(np.isfinite(r))) and bool(np.all(r > 0))
+        and (k.size == 0 or np.abs(k).max() <= 1e150)
     )  # fmt: skip
 
 

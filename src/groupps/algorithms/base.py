@@ -25,6 +25,10 @@ from groupps.weighting import check_returns
 
 Array = NDArray[np.float64]
 
+MAX_CONTROLLER = 1e150
+"""The largest controller entry :meth:`Optimizer.tell` accepts: squares of entries summed over a
+batch must stay finite (float64 overflows at 1.8e308)."""
+
 
 class Optimizer(ABC):
     """Base of the episodic, parameter-exploring optimisers.
@@ -106,6 +110,11 @@ class Optimizer(ABC):
             )
         if not np.all(np.isfinite(k)):
             raise ValueError("controllers contain non-finite values")
+        if k.size and np.abs(k).max() > MAX_CONTROLLER:
+            raise ValueError(
+                f"controllers reach {np.abs(k).max():.3g}; entries above {MAX_CONTROLLER:g} would overflow "
+                "the updates (their squares, summed)"
+            )
         return k, check_returns(returns, k.shape[0])
 
 

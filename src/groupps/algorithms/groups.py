@@ -51,8 +51,10 @@ PROFILES: dict[str, dict[str, Any]] = {
     ),
 }
 PROFILES["rotation"] = {**PROFILES["default"], "rotation": True}
+PROFILES["adaptive"] = {**PROFILES["default"], "weights": "rank", "step_size": "csa"}
 """Hyperparameter sets: ``paper`` as published; ``default`` as chosen here (see the README);
-``rotation``, the default with the rotation step in every VB sweep."""
+``rotation``, the default with the rotation step in every VB sweep; ``adaptive``, the default with
+rank weights and cumulative step-size adaptation (``docs/exploration.md``)."""
 
 
 def profile(name: str) -> dict[str, Any]:
