@@ -25,7 +25,6 @@ from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-from scipy.optimize import minimize
 from scipy.special import digamma, gammaln
 
 from groupps.algorithms import vb_kernel
@@ -345,6 +344,13 @@ class GFAPosterior:
         return self.w_mean.shape[1]
 
 
+def gamma_shapes(priors: Priors, data: GFAData) -> tuple[Array, Array]:
+    """The shapes of q(alpha_m.) and q(tau_m), (G,) each: a_alpha + D_m / 2 and
+    a_tau + D_m N_w / 2. They depend on the data and priors only, so every update keeps them."""
+    sizes = data.grouping.sizes.astype(np.float64)
+    return priors.a_alpha + sizes / 2.0, priors.a_tau + sizes * data.weighted_steps / 2.0
+
+
 def _spd_inverse(precision: Array) -> Array:
     """Covariances from a stack of symmetric positive definite precisions, shape (..., n, n)."""
     chol = np.linalg.cholesky(precision)
@@ -423,8 +429,7 @@ def initial_posterior(
         raise ValueError(f"tau must have shape ({g},) and be > 0, got {tau!r}")
     if alpha.shape != (g, k) or not np.all(alpha > 0):
         raise ValueError(f"alpha must have shape ({g}, {k}) and be > 0")
-    alpha_shape = priors.a_alpha + grouping.sizes / 2.0
-    tau_shape = np.asarray(priors.a_tau + grouping.sizes * data.weighted_steps / 2.0, dtype=np.float64)
+    alpha_shape, tau_shape = gamma_shapes(priors, data)
     n, t = data.actions.shape[:2]
     m, w = np.ascontiguousarray(m), np.ascontiguousarray(w)
     z_mean, z_scale, w_cov = np.empty((n * t, k)), np.empty((k, k)), np.zeros((g, k, k))
@@ -509,7 +514,7 @@ def update_alpha(post: GFAPosterior, data: GFAData, priors: Priors) -> GFAPoster
         return update_low_rank_ard(post, data, priors)
     return replace(
         post,
-        alpha_shape=priors.a_alpha + data.grouping.sizes / 2.0,
+        alpha_shape=gamma_shapes(priors, data)[0],
         alpha_rate=priors.b_alpha + _expected_w_sq(post, data) / 2.0,
     )
 
@@ -569,6 +574,8 @@ def update_low_rank_ard(post: GFAPosterior, data: GFAData, priors: Priors) -> GF
         )
         return -(value - ard.penalty(priors.ard_strength)), -gradient
 
+    from scipy.optimize import minimize  # here: importing it costs every command 0.3 s at start-up
+
     flat = np.concatenate([start.u.ravel(), start.v.ravel(), start.group_offset, start.factor_offset])
     result = minimize(negative, flat, jac=True, method="L-BFGS-B", options={"maxiter": 500})
     return replace(post, ard=unpack(result.x))
@@ -603,9 +610,7 @@ def update_tau(
         squared_residual = expected_squared_residual(post, data)
     return replace(
         post,
-        tau_shape=np.asarray(
-            priors.a_tau + data.grouping.sizes * data.weighted_steps / 2.0, dtype=np.float64
-        ),
+        tau_shape=gamma_shapes(priors, data)[1],
         tau_rate=priors.b_tau + squared_residual / 2.0,
     )
 
@@ -808,9 +813,8 @@ def fit_posterior(
     if priors.ard_rank is not None:
         return _fit_numpy(post, data, priors, max_sweeps=max_sweeps, tol=tol, rotation=rotation)
     kernel_data = _kernel_data(data)
-    sizes = kernel_data[4]
     # After the first sweep the Gamma shapes are these constants, so are their digamma and gammaln.
-    shapes = np.stack([priors.a_alpha + sizes / 2.0, priors.a_tau + sizes * data.weighted_steps / 2.0])
+    shapes = np.stack(gamma_shapes(priors, data))
     shape_stats = np.stack([shapes, digamma(shapes), gammaln(shapes)], axis=1)
     state: dict[str, Any] = {
         "m_mean": post.m_mean,
