@@ -80,7 +80,7 @@ def test_compiled_rotation_bound_equals_the_numpy_form(grouping):
     k = post.latent_dim
     value, gradient = vb.rotation_bound(r, *args)
     compiled_gradient = np.empty((k, k))
-    compiled_value = vb_kernel._rotation_bound(r, *args, np.empty((0, 0)), compiled_gradient)
+    compiled_value = vb_kernel._rotation_bound(r, (*args, np.empty((0, 0))), compiled_gradient)
     np.testing.assert_allclose(compiled_value, value, rtol=1e-12)
     np.testing.assert_allclose(compiled_gradient, gradient, rtol=1e-10, atol=1e-12)
 

@@ -748,16 +748,16 @@ def optimal_rotation(
     compiled BFGS of :func:`groupps.algorithms.vb_kernel.optimal_rotation` with at most
     ``max_steps`` steps (CCAGFA uses L-BFGS from R = I too; the tests check this one against
     scipy's)."""
-    return vb_kernel.optimal_rotation(
+    problem = (
         latent_gram(post, data),
-        data.weighted_steps,
+        float(data.weighted_steps),
         _expected_wtw(post, data),
         data.grouping.sizes.astype(np.float64),
-        priors.a_alpha,
-        priors.b_alpha,
+        float(priors.a_alpha),
+        float(priors.b_alpha),
         np.empty((0, 0)) if priors.ard_rank is None else post.alpha_mean,
-        int(max_steps),
     )
+    return vb_kernel.optimal_rotation(problem, int(max_steps))
 
 
 def apply_rotation(post: GFAPosterior, rotation: Array) -> GFAPosterior:

@@ -146,11 +146,12 @@ def _pass_over_rows(actions, predicted, step_weight, w_mean, z_mean, projection,
 
 
 @njit(cache=True)
-def _rotation_bound(
-    rotation, latent_gram, weighted_steps, wtw, sizes, a_alpha, b_alpha, fixed_alpha, gradient
-):
-    """``vb.rotation_bound``: returns f(R) and writes df/dR into ``gradient`` (K, K); ``fixed_alpha``
-    (G, K) is vb's ``alpha``, or empty (0, 0) for the Gamma ARD at its optimum."""
+def _rotation_bound(rotation, problem, gradient):
+    """``vb.rotation_bound``: returns f(R) and writes df/dR into ``gradient`` (K, K). ``problem`` is
+    the tuple (latent_gram (K, K), weighted_steps, wtw (G, K, K) E[W^(m)T W^(m)], sizes (G,),
+    a_alpha, b_alpha, fixed_alpha): ``fixed_alpha`` (G, K) is vb's ``alpha``, or empty (0, 0) for
+    the Gamma ARD at its optimum."""
+    latent_gram, weighted_steps, wtw, sizes, a_alpha, b_alpha, fixed_alpha = problem
     g, k = wtw.shape[0], rotation.shape[0]
     inverse = np.linalg.inv(rotation)
     _, logdet = np.linalg.slogdet(rotation)
@@ -187,26 +188,29 @@ bound by at most this much relative to it: every sweep rotates again, so a nearl
 
 
 @njit(cache=True)
-def optimal_rotation(latent_gram, weighted_steps, wtw, sizes, a_alpha, b_alpha, fixed_alpha, max_steps):
-    """R (K, K) maximising ``vb.rotation_bound`` (arguments as for :func:`_rotation_bound`, ``wtw``
-    the (G, K, K) E[W^(m)T W^(m)]), by BFGS on the K^2 entries from R = I with a backtracking
-    (Armijo) line search, the first step of length at most 1 and the inverse Hessian scaled after
-    it (Nocedal & Wright, Numerical Optimization, Eq. 6.20); at most ``max_steps`` steps."""
-    k = latent_gram.shape[0]
-    n = k * k
+def _unit_step_hessian(g):
+    """An inverse Hessian for the first step along the gradient ``g`` (n,): of length at most 1."""
+    return np.eye(g.size) / max(1.0, np.sqrt(np.sum(g * g)))
+
+
+@njit(cache=True)
+def optimal_rotation(problem, max_steps):
+    """R (K, K) maximising ``vb.rotation_bound`` (``problem`` as for :func:`_rotation_bound`), by
+    BFGS on the K^2 entries from R = I with a backtracking (Armijo) line search, the first step of
+    length at most 1 and the inverse Hessian scaled after it (Nocedal & Wright, Numerical
+    Optimization, Eq. 6.20); at most ``max_steps`` steps."""
+    k = problem[0].shape[0]
     x = np.eye(k)
     gradient = np.empty((k, k))
-    value = _rotation_bound(
-        x, latent_gram, weighted_steps, wtw, sizes, a_alpha, b_alpha, fixed_alpha, gradient
-    )
+    value = _rotation_bound(x, problem, gradient)
     g = gradient.ravel().copy()
-    inverse_hessian = np.eye(n) / max(1.0, np.sqrt(np.sum(g * g)))  # first step of length <= 1
+    inverse_hessian = _unit_step_hessian(g)
     trial_gradient = np.empty((k, k))
     for step_index in range(max_steps):
         direction = inverse_hessian @ g  # ascent: the negative bound's Newton-like step
         slope = np.dot(g, direction)
         if slope <= 0.0:  # lost positive definiteness: restart along the gradient
-            inverse_hessian = np.eye(n) / max(1.0, np.sqrt(np.sum(g * g)))
+            inverse_hessian = _unit_step_hessian(g)
             direction = inverse_hessian @ g
             slope = np.dot(g, direction)
         step = 1.0
@@ -214,17 +218,7 @@ def optimal_rotation(latent_gram, weighted_steps, wtw, sizes, a_alpha, b_alpha, 
         for _ in range(60):
             trial = x + step * direction.reshape(k, k)
             if abs(np.linalg.det(trial)) > 0.0:
-                trial_value = _rotation_bound(
-                    trial,
-                    latent_gram,
-                    weighted_steps,
-                    wtw,
-                    sizes,
-                    a_alpha,
-                    b_alpha,
-                    fixed_alpha,
-                    trial_gradient,
-                )
+                trial_value = _rotation_bound(trial, problem, trial_gradient)
                 if np.isfinite(trial_value) and trial_value >= value + 1e-4 * step * slope:
                     accepted = True
                     break
@@ -239,7 +233,7 @@ def optimal_rotation(latent_gram, weighted_steps, wtw, sizes, a_alpha, b_alpha, 
         sy = np.dot(s, y)
         if sy > 1e-12 * np.sqrt(np.dot(s, s) * np.dot(y, y)):
             if step_index == 0:
-                inverse_hessian = np.eye(n) * (sy / np.dot(y, y))
+                inverse_hessian = np.eye(g.size) * (sy / np.dot(y, y))
             rho = 1.0 / sy
             hy = inverse_hessian @ y
             inverse_hessian += (rho * rho * np.dot(y, hy) + rho) * np.outer(s, s) - rho * (
@@ -334,6 +328,7 @@ def sweeps(
     )
     summed, per_dim, actions_z, z_by_row, z_gram = statistics
     no_projection = np.empty((0, k))
+    no_fixed_alpha = np.empty((0, 0))  # the rotation's bound with q(alpha) at its optimum
     predicted = basis @ m_mean.T  # E[M] phi for the basis rows, (B, D)
     _pass_over_rows(actions, predicted, step_weight, w_mean, z_mean, no_projection, statistics)
     converged = False
@@ -385,16 +380,8 @@ def sweeps(
             wtw = np.empty((g, k, k))
             for m in range(g):
                 wtw[m] = outer[m] + sizes[m] * w_cov[m]
-            r = optimal_rotation(
-                latent_gram,
-                weighted_steps,
-                wtw,
-                sizes,
-                a_alpha,
-                b_alpha,
-                np.empty((0, 0)),
-                ROTATION_MAX_STEPS,
-            )
+            problem = (latent_gram, weighted_steps, wtw, sizes, a_alpha, b_alpha, no_fixed_alpha)
+            r = optimal_rotation(problem, ROTATION_MAX_STEPS)
             r_inverse_t = np.linalg.inv(r).T
             _, r_logdet = np.linalg.slogdet(r)
             w_mean[:] = w_mean @ r
