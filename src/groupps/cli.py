@@ -19,7 +19,6 @@ from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, T
 from rich.table import Table
 
 from groupps.algorithms import ALGORITHMS, uses_groups
-from groupps.algorithms.cmaes import check_options
 from groupps.experiments import store
 from groupps.experiments.animation import animate_run
 from groupps.experiments.backends import BACKENDS, Backend, make_backend
@@ -202,7 +201,7 @@ def _run(args: argparse.Namespace, console: Console) -> None:
 
 def _cma_options(pairs: Sequence[str]) -> str:
     """``--cma-option NAME=VALUE`` pairs as the JSON object of ``RunSpec.cma_options`` (``""`` for
-    none); names are checked against pycma's options, values read as Python literals."""
+    none), values read as Python literals; the names are checked when the runs are built."""
     if not pairs:
         return ""
     options: dict[str, Any] = {}
@@ -214,7 +213,6 @@ def _cma_options(pairs: Sequence[str]) -> str:
             options[name] = ast.literal_eval(text)
         except (ValueError, SyntaxError):
             options[name] = text
-    check_options(options)
     try:
         return json.dumps(options, sort_keys=True)
     except TypeError as error:

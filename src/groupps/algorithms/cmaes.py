@@ -21,7 +21,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from groupps.algorithms.base import Optimizer
 from groupps.grouping import Grouping
-from groupps.names import unknown_name
+from groupps.names import close_matches, unknown_name
 
 Array = NDArray[np.float64]
 
@@ -82,9 +82,7 @@ def check_options(options: dict[str, Any]) -> dict[str, Any]:
     known = cma.CMAOptions()
     unknown = [name for name in options if name not in known]
     if unknown:
-        from difflib import get_close_matches
-
-        hints = {name: get_close_matches(name, list(known), n=3) for name in unknown}
+        hints = {name: close_matches(name, known) for name in unknown}
         detail = "; ".join(f"{name!r} (close: {', '.join(close) or 'none'})" for name, close in hints.items())
         raise ValueError(f"unknown pycma option {detail}; see cma.CMAOptions() for the list")
     return dict(options)
