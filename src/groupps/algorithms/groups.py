@@ -234,7 +234,10 @@ class GrouPS(Optimizer):
         if k.shape[0] < self.keep:
             raise ValueError(f"tell needs at least keep={self.keep} rollouts, got {k.shape[0]}")
         index, weights = best_rollouts(r, self.keep, self.weight_total, self.weights)
-        if self.sigma != 1.0:  # the fit sees the search distribution at unit scale
+        # The fit sees the search distribution at unit scale. At sigma = 1 (always, without step-size
+        # control) the rescaling is skipped, here and for the mean below: M + (K - M) is not K to
+        # the last bit, and the paper and default profiles keep their numbers exactly.
+        if self.sigma != 1.0:
             k = self.m + (k - self.m) / self.sigma
         if features is None:
             # shared time features: the fit runs on p virtual steps, whatever T is
