@@ -10,7 +10,11 @@ a. one GrouPS update at the paper's size (15 kept rollouts, T = 25, D = 12, p = 
    timed in turn;
 b. the update's time and peak memory (tracemalloc) as D, T and the number of rollouts grow tenfold
    twice (the other sizes at the paper's values; groups of 4 action dimensions);
-c. the wall time of ``groupps reproduce fig4`` at its default size on 2 workers.
+c. the wall time of ``groupps reproduce fig4`` at its default size on 2 workers (kept from the
+   last run with ``--skip-fig4``);
+d. a whole ``tell`` of GrouPS's ``default``, ``adaptive`` and ``memory`` profiles on the bimanual
+   task (the paper's size, 30 rollouts), after 20 updates, so that the memory is full, against
+   pycma's ``tell`` in the same run, and the bytes the memory holds.
 
 Times are medians over ``--repeat`` runs; this machine is shared, so compare ratios, not seconds.
 Parts a and b run with one BLAS thread, as every run of ``groupps run`` and ``reproduce`` does
@@ -31,7 +35,9 @@ from pathlib import Path
 import cma
 import numpy as np
 
+from groupps import BimanualReaching, GrouPS
 from groupps.algorithms import vb
+from groupps.algorithms.groups import profile
 from groupps.experiments.backends import ProcessBackend, one_blas_thread
 from groupps.experiments.reproduce import reproduce
 from groupps.features import gaussian_time_features
@@ -192,6 +198,44 @@ def measure_updates(repeat: int) -> dict[str, object]:
     return results
 
 
+def profile_tells(repeat: int) -> dict[str, object]:
+    """Part d: one whole GrouPS tell per profile against pycma's tell, timed in turn."""
+    task = BimanualReaching()
+    tells, setups, optimizers = [], [], {}
+    for name in ("default", "adaptive", "memory"):
+        opt = GrouPS(task.features, task.groupings["four"], profile(name), seed=0)
+        for _ in range(20):
+            k = opt.ask()
+            opt.tell(k, task.returns(k))
+        batch: dict[str, np.ndarray] = {}
+
+        def ask(opt: GrouPS = opt, batch: dict[str, np.ndarray] = batch) -> None:
+            batch["k"] = opt.ask()
+            batch["r"] = task.returns(batch["k"])
+
+        def tell(opt: GrouPS = opt, batch: dict[str, np.ndarray] = batch) -> None:
+            opt.tell(batch["k"], batch["r"])
+
+        tells.append(tell)
+        setups.append(ask)
+        optimizers[name] = opt
+    cma_tell_fn, cma_ask = cma_tell()
+    times = interleaved_median_times([*tells, cma_tell_fn], repeat * 5, [*setups, cma_ask])
+    results: dict[str, object] = {"pycma_tell_s": times[-1]}
+    for (name, opt), seconds in zip(optimizers.items(), times, strict=False):
+        memory = opt._memory
+        results[name] = {
+            "tell_s": seconds,
+            "ratio_to_pycma_tell": seconds / times[-1],
+            "memory_bytes": 0 if memory is None else memory.moment.nbytes,
+        }
+        print(
+            f"d. GrouPS {name:8s} tell: {seconds * 1e3:6.2f} ms, {seconds / times[-1]:.2f} x pycma's tell "
+            f"({times[-1] * 1e3:.2f} ms); memory {results[name]['memory_bytes']} bytes"  # type: ignore[index]
+        )
+    return results
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(
         description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
@@ -204,7 +248,10 @@ def main() -> None:
     }
     with one_blas_thread():
         results.update(measure_updates(args.repeat))
-    if not args.skip_fig4:
+        results["profile_tells"] = profile_tells(args.repeat)
+    if args.skip_fig4 and RESULTS.exists():
+        results["fig4_wall_s"] = json.loads(RESULTS.read_text()).get("fig4_wall_s")
+    else:
         with tempfile.TemporaryDirectory() as out:
             start = time.perf_counter()
             reproduce("fig4", Path(out), backend=ProcessBackend(2))

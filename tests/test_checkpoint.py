@@ -192,7 +192,7 @@ def test_unknown_version_kind_and_class_are_refused(saved, tmp_path):
     meta = json.loads(contents["checkpoint.json"])
     meta["version"] = 99
     write_members(tmp_path / "v99.ckpt", {**contents, "checkpoint.json": json.dumps(meta)})
-    with pytest.raises(ValueError, match="format version 99; this groupps reads version 3"):
+    with pytest.raises(ValueError, match="format version 99; this groupps reads the optimizer versions 3, 4"):
         GrouPS.load(tmp_path / "v99.ckpt")
     with pytest.raises(ValueError, match="holds a 'optimizer', not a 'run'"):
         checkpoint.load(saved, kind="run")

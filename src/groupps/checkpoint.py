@@ -14,9 +14,10 @@ file is code (an optimiser checkpoint names its class, which is looked up among 
 process defines), so a crafted checkpoint can be refused but cannot run code.
 
 Versions: 1 (early groupps 0.2) held a pickle; 2 (groupps 0.2) held an optimiser's constructor
-arguments; 3 (groupps 0.3) holds its typed settings. A run checkpoint's contents are the same in 2
-and 3, so both are read; an optimiser checkpoint of version 2 or 1 is refused with a message saying
-what to do.
+arguments; 3 (groupps 0.3) holds its typed settings; 4 (groupps 0.4) holds the sums over the
+remembered steps of a GrouPS or PePPEr memory instead of the steps (a version-3 memory is converted on
+reading). A run checkpoint's contents are otherwise the same in 2, 3 and 4, so all are read; an
+optimiser checkpoint of version 2 or 1 is refused with a message saying what to do.
 """
 
 from __future__ import annotations
@@ -36,8 +37,8 @@ from groupps.files import write_bytes
 from groupps.state import StateReader, pack, unpack
 
 FORMAT = "groupps-checkpoint"
-VERSION = 3
-READS: dict[str, tuple[int, ...]] = {"optimizer": (3,), "run": (2, 3)}
+VERSION = 4
+READS: dict[str, tuple[int, ...]] = {"optimizer": (3, 4), "run": (2, 3, 4)}
 """The versions read, by kind."""
 _META = "checkpoint.json"
 _STATE = "state.json"
@@ -128,9 +129,11 @@ def _check_meta(meta: dict[str, Any], path: Path, kind: str) -> None:
             f"of groupps 0.2; this groupps builds optimisers from typed settings (version {VERSION}). "
             "Continue it with groupps 0.2, or start again (the same seed gives the same numbers)."
         )
-    if version not in READS.get(kind, (VERSION,)):
+    readable = READS.get(kind, (VERSION,))
+    if version not in readable:
         raise ValueError(
-            f"checkpoint {path} has format version {version!r}; this groupps reads version {VERSION}"
+            f"checkpoint {path} has format version {version!r}; this groupps reads the {kind} "
+            f"versions {', '.join(map(str, readable))}"
         )
 
 

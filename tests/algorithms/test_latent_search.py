@@ -1,7 +1,7 @@
 """The latent search shared by GrouPS and PePPEr: its memory of the exploration (W, tau and alpha
-fitted to the steps of several iterations), and, with state features, the controller-space fit that
-keeps M among the kept controllers where the features are nearly collinear (the fit to the actions,
-the 0.2 behaviour, ``state_fit="actions"``, does not)."""
+fitted to the steps of several iterations, with time or state features), and, with state features,
+the controller-space fit that keeps M among the kept controllers where the features are nearly
+collinear (the fit to the actions, the 0.2 behaviour, ``state_fit="actions"``, does not)."""
 
 import numpy as np
 import pytest
@@ -22,8 +22,9 @@ TRUE_W = np.array([[1.0, 0.8, 0.6, 0.0, 0.0, 0.0], [0.0, 0.0, 0.3, 0.9, 1.0, 0.7
 TRUE_COV = TRUE_W @ TRUE_W.T + 0.05 * np.eye(D)
 
 
-def covariance_error(memory, seed, iterations=40):
-    """Relative Frobenius error of W W^T + diag(1/tau) after telling draws of a fixed Gaussian."""
+def covariance_error(memory, seed, iterations=40, state_features=False):
+    """Relative Frobenius error of W W^T + diag(1/tau) after telling draws of a fixed Gaussian
+    (with ``state_features``, every rollout's features are told: three steps of the one feature)."""
     rng = np.random.default_rng(seed)
     # a weak prior on tau: the pooled steps count as one batch, so the prior weighs as much as ever
     opt = GrouPS(
@@ -33,15 +34,17 @@ def covariance_error(memory, seed, iterations=40):
     chol = np.linalg.cholesky(TRUE_COV)
     for _ in range(iterations):
         k = (rng.standard_normal((H, D)) @ chol.T)[:, :, None]
-        opt.tell(k, np.ones(H))  # equal returns: every draw counts the same
+        features = np.ones((H, 3, 1)) if state_features else None
+        opt.tell(k, np.ones(H), features=features)  # equal returns: every draw counts the same
     fitted = opt.w @ opt.w.T + np.diag(1 / opt.tau[opt.grouping.group_of])
     return np.linalg.norm(fitted - TRUE_COV) / np.linalg.norm(TRUE_COV)
 
 
-def test_accumulated_steps_of_a_fixed_gaussian_converge_to_its_covariance():
+@pytest.mark.parametrize("state_features", [False, True])
+def test_accumulated_steps_of_a_fixed_gaussian_converge_to_its_covariance(state_features):
     """With memory 0.05 the fit sees about 20 iterations' draws; with 1.0 only the last one's."""
-    remembered = np.mean([covariance_error(0.05, seed) for seed in range(5)])
-    one_batch = np.mean([covariance_error(1.0, seed) for seed in range(5)])
+    remembered = np.mean([covariance_error(0.05, seed, state_features=state_features) for seed in range(5)])
+    one_batch = np.mean([covariance_error(1.0, seed, state_features=state_features) for seed in range(5)])
     assert remembered < 0.15
     assert remembered < 0.6 * one_batch
 
@@ -65,7 +68,7 @@ def test_memory_resumes_exactly_from_a_checkpoint(tmp_path, method):
         for _ in range(n):
             k = opt.ask()
             opt.tell(k, task.returns(k))
-    assert stopped._memory_weights.size > 15  # the memory holds more than one iteration
+    assert stopped._memory.weighted_steps > 0
     stopped.save(tmp_path / "opt.ckpt")
     resumed = type(stopped).load(tmp_path / "opt.ckpt")
     for _ in range(3):
@@ -78,9 +81,34 @@ def test_memory_resumes_exactly_from_a_checkpoint(tmp_path, method):
 def test_bad_memory_settings_are_refused():
     with pytest.raises(ValueError, match=r"memory must be None or a rate in \(0, 1\], got 0"):
         GrouPS(PHI, [[0, 1]], memory=0)
-    opt = GrouPS(np.ones((3, 1)), [[0, 1]], latent_dim=1, population_size=4, keep=4, memory=0.5)
-    with pytest.raises(ValueError, match="memory works with time features only"):
-        opt.tell(opt.ask(), np.ones(4), features=np.ones((4, 3, 1)))
+
+
+def test_a_checkpoint_of_0_3_with_the_remembered_steps_resumes_with_their_sums():
+    """groupps 0.3.0 stored the steps (N, D, p) and their weights (N,); the memory is then their
+    second moment in the metric C = sum_t phi_t phi_t^T / |phi_t|^2 of the time features."""
+    from groupps import BimanualReaching
+    from groupps.state import StateReader
+
+    task = BimanualReaching()
+    opt = GrouPS(task.features, task.groupings["four"], profile("memory"), seed=1)
+    state = opt.state()
+    del state["memory"]
+    rng = np.random.default_rng(0)
+    steps, weights = rng.standard_normal((20, *opt.shape)), rng.uniform(0.1, 1.0, 20)
+    state["memory_steps"], state["memory_weights"] = steps, weights
+    opt.restore_state(StateReader(state, "state"))
+    phi = task.features
+    metric = np.einsum("tp,tq,t->pq", phi, phi, 1 / np.einsum("tp,tp->t", phi, phi))
+    expected = np.einsum("n,ndp,pq,neq->de", weights, steps, metric, steps)
+    np.testing.assert_allclose(opt._memory.moment, expected, rtol=1e-10)
+    assert opt._memory.weighted_steps == pytest.approx(phi.shape[0] * weights.sum())
+    assert opt._memory.rate == 0.3
+    no_memory = GrouPS(task.features, task.groupings["four"], profile("adaptive"), seed=1)
+    with pytest.raises(ValueError, match=r"memory_weights must be empty: this optimiser has no memory"):
+        no_memory.restore_state(StateReader(state, "state"))
+    state["memory_steps"], state["memory_weights"] = np.zeros((0, *opt.shape)), np.zeros(0)
+    no_memory.restore_state(StateReader(state, "state"))  # an 0.3 checkpoint without memory
+    assert no_memory._memory is None
 
 
 ROLLOUTS, STEPS, DIMS = 20, 50, 3

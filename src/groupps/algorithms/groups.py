@@ -62,12 +62,11 @@ class GrouPSConfig(LatentSearchConfig):
             check_positive("tol", self.tol)
         self.priors(np.zeros((1, 1)))  # validates the hyperparameters
 
-    def priors(self, m_prior: Array, sigma2: float | None = None) -> vb.Priors:
-        """The VB fit's priors around ``m_prior`` (D, p), with ``sigma2`` in place of the prior
-        variance of M if given."""
+    def priors(self, m_prior: Array) -> vb.Priors:
+        """The VB fit's priors around ``m_prior`` (D, p)."""
         return vb.Priors(
             m_prior,
-            sigma2=self.prior_variance if sigma2 is None else sigma2,
+            sigma2=self.prior_variance,
             a_alpha=self.a_alpha,
             b_alpha=self.b_alpha,
             a_tau=self.a_tau,
@@ -98,9 +97,6 @@ PROFILES: dict[str, GrouPSConfig] = {
 ``docs/fig4.md``); ``rotation``, the default with the rotation step in every VB sweep;
 ``adaptive``, the default with rank weights and cumulative step-size adaptation; ``memory``,
 ``adaptive`` with a memory of the exploration at rate 0.3 (``docs/exploration.md``)."""
-
-PINNED_VARIANCE = 1e-10
-"""The prior variance of M that pins it at 0 in the memory's fit (the steps are centred already)."""
 
 
 def profile(name: str) -> GrouPSConfig:
@@ -157,8 +153,8 @@ class GrouPS(LatentSearch):
         return self._vb_fit(data, self.config.priors(self.m))
 
     def _fit_pinned(self, data: vb.GFAData) -> vb.GFAPosterior:
-        """The VB fit with M pinned at 0 (prior variance :data:`PINNED_VARIANCE`)."""
-        return self._vb_fit(data, self.config.priors(np.zeros(self.shape), PINNED_VARIANCE))
+        """The VB fit to the memory's data, which have no features: M stays at its prior mean, 0."""
+        return self._vb_fit(data, self.config.priors(np.zeros(self.shape)))
 
     def _vb_fit(self, data: vb.GFAData, priors: vb.Priors) -> vb.GFAPosterior:
         post = vb.initial_posterior(data, priors.m_prior, self.w, self.tau, self.alpha, priors)

@@ -13,6 +13,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from groupps.algorithms import vb
 from groupps.algorithms.base import Config, Optimizer
+from groupps.algorithms.memory import StepMemory
 from groupps.algorithms.step_size import CumulativeStepSize, effective_sample_size, whiten
 from groupps.checks import check_choice, check_integer, check_positive
 from groupps.features import check_features
@@ -20,9 +21,6 @@ from groupps.state import StateReader
 from groupps.weighting import KEEP, WeightScheme, WeightTotal, best_rollouts, check_keep
 
 Array = NDArray[np.float64]
-
-MEMORY_FLOOR = 1e-3
-"""Remembered steps whose weight falls below this fraction of the largest are forgotten."""
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -49,8 +47,8 @@ class LatentSearchConfig(Config):
     memory : None, or the rate c in (0, 1] of a memory of the exploration: W and tau (and alpha)
         are then fitted, with M pinned at 0, to the kept rollouts' steps around the fitted M of this
         iteration and of earlier ones, an earlier iteration's weight decayed by (1 - c) per
-        iteration (``docs/exploration.md``); M still comes from this iteration's fit. Time features
-        only
+        iteration (``docs/exploration.md``; the steps are remembered by their second moment,
+        :mod:`groupps.algorithms.memory`); M still comes from this iteration's fit
     state_fit : with state features (``features`` given to :meth:`~LatentSearch.tell`):
         ``"controllers"`` fits the kept controllers in the mean metric of the features they saw
         (:meth:`~groupps.algorithms.vb.GFAData.from_controllers`), so that M stays between the
@@ -117,8 +115,7 @@ class LatentSearch(Optimizer):
         )
         self.state_fit = config.state_fit
         self.memory = None if config.memory is None else float(config.memory)
-        self._memory_steps: Array = np.zeros((0, *self.shape))
-        self._memory_weights: Array = np.zeros(0)
+        self._memory = None if self.memory is None else StepMemory.empty(self.memory, self.action_dim)
         # M = 0; W with N(0, initial_variance / K) entries, the generator's first draw; tau, alpha
         g, k, variance = grouping.n_groups, self.latent_dim, config.initial_variance
         self.m: Array = np.zeros(self.shape)
@@ -157,8 +154,6 @@ class LatentSearch(Optimizer):
         """Fit the model to the best ``keep`` of controllers (H, D, p) with returns (H,); ``features``
         (H, T, p) override the time features for state-dependent features."""
         index, weights = best_rollouts(r, self.keep, self.weight_total, self.weights)
-        if self.memory is not None and features is not None:
-            raise ValueError("memory works with time features only; tell was given state features")
         # The fit sees the search distribution at unit scale. At sigma = 1 (always, without step-size
         # control) the rescaling is skipped, here and for the mean below: M + (K - M) is not K to
         # the last bit, and the paper and default profiles keep their numbers exactly.
@@ -171,8 +166,8 @@ class LatentSearch(Optimizer):
         if self.step_size is not None:  # whitened by the covariance that drew the rollouts
             noise_variance = 1.0 / self.tau[self.grouping.group_of]
             self.step_size.update(whiten(shift, self.w, noise_variance), effective_sample_size(weights))
-        if self.memory is not None:
-            post = self._fit_spread(k[index] - post.m_mean, weights, self.memory)
+        if self._memory is not None:
+            post = self._fit_spread(self._data(k - post.m_mean, index, weights, features), self._memory)
         self.w = self.resize * post.w_mean
         self.tau = post.tau_mean / self.resize
         self.alpha = post.alpha_mean
@@ -205,18 +200,12 @@ class LatentSearch(Optimizer):
     def _after_update(self) -> None:
         """What a method does after its parameters are set (GrouPS may grow K)."""
 
-    def _fit_spread(self, steps: Array, weights: Array, rate: float) -> vb.GFAPosterior:
-        """W, tau and alpha fitted, with M pinned at 0, to ``steps`` (N, D, p) around this
-        iteration's fitted mean with their ``weights`` (N,), pooled with the earlier iterations'
-        steps, an earlier iteration's weight decayed by (1 - ``rate``); the memory's weights sum to
-        this iteration's total, so that it counts as one batch."""
-        pooled = np.concatenate([self._memory_weights * (1 - rate), weights * rate])
-        steps = np.concatenate([self._memory_steps, steps])
-        kept = pooled > MEMORY_FLOOR * pooled.max()
-        self._memory_steps, self._memory_weights = steps[kept], pooled[kept]
-        total = self._memory_weights * (weights.sum() / self._memory_weights.sum())
-        data = vb.GFAData.from_controllers(self._memory_steps, self.features, total, self.grouping)
-        return self._fit_pinned(data)
+    def _fit_spread(self, steps: vb.GFAData, memory: StepMemory) -> vb.GFAPosterior:
+        """W, tau and alpha fitted, with M pinned at 0, to this iteration's ``steps`` (the kept
+        rollouts around this iteration's fitted mean) remembered with the earlier iterations' at
+        the memory's rate; the memory counts as one iteration's steps."""
+        memory.remember(steps)
+        return self._fit_pinned(memory.as_data(steps.weighted_steps, self.grouping, self.n_features))
 
     def state(self) -> dict[str, Any]:
         """The base state with M, W, tau, alpha, K, the step size's state and the memory (not the
@@ -231,8 +220,7 @@ class LatentSearch(Optimizer):
             "alpha": self.alpha,
             "latent_dim": self.latent_dim,
             "step_size": None if step is None else {"sigma": step.sigma, "path": step.path},
-            "memory_steps": self._memory_steps,
-            "memory_weights": self._memory_weights,
+            "memory": None if self._memory is None else self._memory.state(),
         }
 
     def restore_state(self, state: StateReader) -> None:
@@ -249,13 +237,30 @@ class LatentSearch(Optimizer):
             step = state.child("step_size")
             self.step_size.sigma = step.number("sigma", positive=True)
             self.step_size.path = step.array("path", (self.step_size.dimension,))
-        weights = state.array("memory_weights", (None,), positive=True)
-        self._memory_steps = state.array("memory_steps", (weights.size, d, p))
-        self._memory_weights = weights
-        if self.memory is None and weights.size:
-            raise state.error("memory_weights", "must be empty: this optimiser has no memory")
+        self._memory = self._read_memory(state)
         self.posterior = None
         super().restore_state(state)
+
+    def _read_memory(self, state: StateReader) -> StepMemory | None:
+        """The memory in ``state``; a checkpoint of groupps 0.3.0 holds the remembered steps and
+        their weights instead of their sums, which are then computed from them."""
+        if "memory_weights" in state.tree:
+            weights = state.array("memory_weights", (None,), positive=True)
+            steps = state.array("memory_steps", (weights.size, *self.shape))
+            if self.memory is None and weights.size:
+                raise state.error("memory_weights", "must be empty: this optimiser has no memory")
+            if self.memory is None:
+                return None
+            memory = StepMemory.empty(1.0, self.action_dim)  # the weights are decayed already
+            if weights.size:
+                memory.remember(vb.GFAData.from_controllers(steps, self.features, weights, self.grouping))
+            memory.rate = self.memory
+            return memory
+        if self.memory is None:
+            if not state.is_none("memory"):
+                raise state.error("memory", "must be null: this optimiser has no memory")
+            return None
+        return StepMemory.read(state.child("memory"), self.memory, self.action_dim)
 
     def policy(self) -> dict[str, NDArray[Any]]:
         """The current parameters: M (D, p), W (D, K), tau (G,), group_of (D,), features (T, p)."""

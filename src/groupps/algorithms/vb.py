@@ -245,6 +245,45 @@ class GFAData:
         )
 
     @classmethod
+    def from_moment(
+        cls,
+        moment: ArrayLike,
+        weighted_steps: float,
+        log_2pi_s: float,
+        groups: Grouping | Sequence[Sequence[int]],
+        n_features: int,
+    ) -> GFAData:
+        """Data with no features, for a fit with M fixed at its prior mean: given only the second
+        moment of the steps, ``moment = sum_r s_r a_r a_r^T`` (D, D) over the (virtual) steps r with
+        step weights s_r (:meth:`step_moment`), their weighted count and sum of log(2 pi s).
+
+        With the features zero, q(M) stays at its prior, and every update of q(Z), q(W), q(tau),
+        q(alpha) and the ELBO is then a sum over steps of quadratic forms in a_r: it sees the steps
+        only through ``moment``. The D virtual steps are its eigenvectors scaled by the square roots
+        of its eigenvalues, with step weight 1, in one virtual rollout.
+        """
+        s = np.asarray(moment, dtype=np.float64)
+        grouping = as_grouping(groups)
+        d = grouping.action_dim
+        if s.shape != (d, d) or not np.all(np.isfinite(s)) or not np.allclose(s, s.T):
+            raise ValueError(f"moment must be a finite symmetric ({d}, {d}) matrix, got shape {s.shape}")
+        check_positive("weighted_steps", weighted_steps)
+        if not np.isfinite(log_2pi_s):
+            raise ValueError(f"log_2pi_s must be finite, got {log_2pi_s}")
+        check_integer("n_features", n_features)
+        eigenvalues, eigenvectors = np.linalg.eigh(s)
+        steps = (eigenvectors * np.sqrt(np.clip(eigenvalues, 0.0, None))).T  # (D virtual steps, D)
+        return cls._assemble(
+            steps[None],
+            np.broadcast_to(np.zeros((d, int(n_features))), (1, d, int(n_features))),
+            np.ones(1),
+            grouping,
+            step_weight=np.ones((1, d)),
+            weighted_steps=float(weighted_steps),
+            log_2pi_s=float(log_2pi_s),
+        )
+
+    @classmethod
     def _assemble(
         cls,
         actions: Array,
@@ -288,6 +327,12 @@ class GFAData:
     def group_sum(self, x: Array) -> Array:
         """Sums of ``x`` (D, ...) over the action dimensions of every group, shape (G, ...)."""
         return np.add.reduceat(x[self.group_order], self.group_starts, axis=0)
+
+    def step_moment(self) -> Array:
+        """sum over rollouts h and steps t of omega_h / s_ht a_ht a_ht^T, shape (D, D): with the
+        step count and ``log_2pi_s``, all that a fit with M at 0 sees of the data
+        (:meth:`from_moment`)."""
+        return (self.flat_actions * self.flat_step_weight[:, None]).T @ self.flat_actions
 
 
 @dataclass(frozen=True)
