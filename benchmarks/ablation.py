@@ -37,6 +37,7 @@ import numpy as np
 from progress_pool import run_jobs
 from scipy.stats import ttest_ind
 
+from groupps import GrouPS
 from groupps.algorithms.activity import effective_latent_dim, factor_activity
 from groupps.algorithms.vb import fit_group_factor_analysis
 from groupps.experiments import store
@@ -85,13 +86,17 @@ REFERENCE = "GrouPS (default)"
 
 
 def warm_up() -> None:
-    """Compile the VB kernels (with and without rotation) before any run is timed."""
+    """Compile the VB kernels (with and without rotation, and the memory's fit) before any run is
+    timed."""
     rng = np.random.default_rng(0)
     for rotation in (False, True):
         fit_group_factor_analysis(
             rng.standard_normal((5, 2, 3)), np.ones((2, 1)), np.ones(5), [[0, 1, 2]], latent_dim=2,
             max_sweeps=3, tol=None, rotation=rotation,
         )  # fmt: skip
+    opt = GrouPS(np.ones((2, 1)), [[0, 1, 2]], latent_dim=2, population_size=4, keep=4, memory=0.5, seed=0)
+    for _ in range(2):
+        opt.tell(opt.ask(), np.ones(4))
 
 
 def one_run(job: tuple[str, str, str, str, str, dict[str, object], int, int]) -> dict[str, object]:

@@ -1,14 +1,16 @@
 """The initial exploration scale on the locomotion bodies (run on demand, not a test).
 
-    python benchmarks/locomotion_scale.py [--workers 2]
+    python benchmarks/locomotion_scale.py [--workers 2] [--all]
 
 Every method of ``groupps reproduce locomotion`` starts from its ``default`` profile's initial
 variance per controller entry (GrouPS 1.0, CMA-ES 0.35), chosen on the bimanual task with time
 features. With normalised observations, p of them with unit variance, a controller entry of
 variance v gives actions of standard deviation about sqrt(v p), several times the torque bound at
-v = 1. This runs GrouPS and CMA-ES at v = 0.1 (and GrouPS at 0.35 on Hopper and Walker2d) with the
-study's budgets and seeds, and writes ``benchmarks/results/locomotion-scale.csv`` (one row per run)
-and ``locomotion-scale.md`` (mean ± std of the final return over the 5 seeds).
+v = 1. This runs GrouPS and CMA-ES at v = 0.1 (and GrouPS at 0.35 on Hopper and Walker2d), and
+GrouPS's ``adaptive`` and ``memory`` profiles at 0.1, with the study's budgets and seeds, and writes
+``benchmarks/results/locomotion-scale.csv`` (one row per run) and ``locomotion-scale.md`` (mean ±
+std of the final return over the 5 seeds). Configurations already in the CSV are kept, unless
+``--all`` runs every one again.
 """
 
 from __future__ import annotations
@@ -26,26 +28,39 @@ from groupps.experiments.runner import NO_GROUPING, RunSpec
 
 RESULTS = Path(__file__).parent / "results"
 RUNS = (
-    ("Hopper-v5", "groups", "one", 0.35),
-    ("Hopper-v5", "groups", "one", 0.1),
-    ("Hopper-v5", "cmaes", NO_GROUPING, 0.1),
-    ("HalfCheetah-v5", "groups", "legs", 0.1),
-    ("HalfCheetah-v5", "groups", "one", 0.1),
-    ("HalfCheetah-v5", "cmaes", NO_GROUPING, 0.1),
-    ("Walker2d-v5", "groups", "legs", 0.1),
-    ("Walker2d-v5", "groups", "one", 0.35),
-    ("Walker2d-v5", "groups", "one", 0.1),
-    ("Walker2d-v5", "cmaes", NO_GROUPING, 0.1),
+    ("Hopper-v5", "groups", "one", 0.35, "default"),
+    ("Hopper-v5", "groups", "one", 0.1, "default"),
+    ("Hopper-v5", "groups", "one", 0.1, "adaptive"),
+    ("Hopper-v5", "groups", "one", 0.1, "memory"),
+    ("Hopper-v5", "cmaes", NO_GROUPING, 0.1, "default"),
+    ("HalfCheetah-v5", "groups", "legs", 0.1, "default"),
+    ("HalfCheetah-v5", "groups", "legs", 0.1, "adaptive"),
+    ("HalfCheetah-v5", "groups", "legs", 0.1, "memory"),
+    ("HalfCheetah-v5", "groups", "one", 0.1, "default"),
+    ("HalfCheetah-v5", "cmaes", NO_GROUPING, 0.1, "default"),
+    ("Walker2d-v5", "groups", "legs", 0.1, "default"),
+    ("Walker2d-v5", "groups", "legs", 0.1, "adaptive"),
+    ("Walker2d-v5", "groups", "legs", 0.1, "memory"),
+    ("Walker2d-v5", "groups", "one", 0.35, "default"),
+    ("Walker2d-v5", "groups", "one", 0.1, "default"),
+    ("Walker2d-v5", "cmaes", NO_GROUPING, 0.1, "default"),
 )
-"""(environment, algorithm, grouping, initial variance)."""
+"""(environment, algorithm, grouping, initial variance, profile)."""
+KEY = ("environment", "algorithm", "grouping", "initial_variance", "profile")
+"""The columns that name a configuration."""
 SEEDS = 5
 
 
-def one_run(job: tuple[str, str, str, float, int]) -> dict[str, object]:
-    env_id, algorithm, grouping, variance, seed = job
+def one_run(job: tuple[str, str, str, float, str, int]) -> dict[str, object]:
+    env_id, algorithm, grouping, variance, profile, seed = job
     iterations = ARS_TABLE_1[env_id].iterations
     spec = RunSpec(
-        task=f"gym-state:{env_id}", algorithm=algorithm, grouping=grouping, seed=seed, iterations=iterations
+        task=f"gym-state:{env_id}",
+        algorithm=algorithm,
+        grouping=grouping,
+        profile=profile,
+        seed=seed,
+        iterations=iterations,
     )
     with one_blas_thread():
         task, opt = spec.build({"initial_variance": variance})
@@ -60,6 +75,7 @@ def one_run(job: tuple[str, str, str, float, int]) -> dict[str, object]:
         "algorithm": algorithm,
         "grouping": grouping,
         "initial_variance": variance,
+        "profile": profile,
         "seed": seed,
         "episodes": iterations * spec.rollouts,
         "final_return": final,
@@ -72,28 +88,40 @@ def table(rows: list[dict[str, object]]) -> str:
         "| environment | method | initial variance | final return (mean ± std) | per seed |",
         "|---|---|---|---|---|",
     ]
-    for env_id, algorithm, grouping, variance in RUNS:
-        finals = [
-            float(r["final_return"])  # type: ignore[arg-type]
-            for r in rows
-            if (r["environment"], r["algorithm"], r["grouping"], r["initial_variance"])
-            == (env_id, algorithm, grouping, variance)
-        ]
+    for run in RUNS:
+        env_id, algorithm, grouping, variance, profile = run
+        finals = [float(r["final_return"]) for r in rows if configuration(r) == run]  # type: ignore[arg-type]
+        if not finals:
+            continue
         method = "CMA-ES" if algorithm == "cmaes" else f"GrouPS ({grouping})"
+        if profile != "default":
+            method += f", {profile}"
         per_seed = ", ".join(f"{v:.0f}" for v in finals)
         mean = f"{np.mean(finals):.0f} ± {np.std(finals):.0f}"
         lines.append(f"| {env_id} | {method} | {variance:g} | {mean} | {per_seed} |")
     return "\n".join(lines) + "\n"
 
 
+def configuration(row: dict[str, object]) -> tuple[object, ...]:
+    """The configuration a row of the CSV belongs to (rows written before the profile column were
+    of the default profile)."""
+    return tuple(row.get(column, "default") for column in KEY)
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--workers", type=int, default=2)
+    parser.add_argument("--all", action="store_true", help="run every configuration again")
     args = parser.parse_args()
-    jobs = [(*run, seed) for run in RUNS for seed in range(SEEDS)]
-    rows = run_jobs(one_run, jobs, args.workers)
+    path = RESULTS / "locomotion-scale.csv"
+    kept = [] if args.all or not path.exists() else store.read_csv_numbers(path)
+    done = {configuration(row) for row in kept}
+    jobs = [(*run, seed) for run in RUNS if run not in done for seed in range(SEEDS)]
+    fresh = run_jobs(one_run, jobs, args.workers) if jobs else []
+    rows = [{**row, "profile": configuration(row)[-1]} for row in kept] + fresh
+    rows.sort(key=lambda r: (RUNS.index(configuration(r)), r["seed"]))  # type: ignore[arg-type]
     RESULTS.mkdir(exist_ok=True)
-    store.write_csv(RESULTS / "locomotion-scale.csv", rows, list(rows[0]))
+    store.write_csv(path, rows, [*KEY, "seed", "episodes", "final_return"])
     summary = table(rows)
     (RESULTS / "locomotion-scale.md").write_text(summary)
     print(summary)
