@@ -12,8 +12,10 @@ each run is built by :class:`groupps.experiments.runner.RunSpec`, so its numbers
   (``step_size="csa"``), both, and both with a memory of the exploration (``memory=0.3``, the
   ``memory`` profile).
 
-Writes one row per run to ``benchmarks/results/ablation-<study>.csv`` and the summary table (mean ±
-std over seeds, Welch's p against GrouPS's default) to ``ablation-<study>.md``:
+Writes one row per run to ``benchmarks/results/ablation-<study>.csv``, the summary table (mean ±
+std over seeds, Welch's p against GrouPS's default) to ``ablation-<study>.md`` and the final values
+alone, one column per task (the README's table), to ``ablation-<study>-final.md``; ``--tables``
+writes the two tables from the CSV file without running anything:
 
     python benchmarks/ablation.py factor-model|exploration [--seeds 10] [--workers 2] [--methods ...]
 
@@ -189,6 +191,34 @@ def table(rows: list[dict[str, object]], methods: tuple[Method, ...], iterations
     return "\n".join(lines) + "\n"
 
 
+def final_table(rows: list[dict[str, object]], methods: tuple[Method, ...]) -> str:
+    """The final values alone: one row per method, one column per task (mean ± std over seeds,
+    Welch's p against GrouPS's default), the best mean of each column in bold."""
+    tasks = [t for t, _ in TASKS if any(r["task"] == t for r in rows)]
+    finals = {
+        (task, label): [float(r["final"]) for r in rows if r["task"] == task and r["method"] == label]  # type: ignore[arg-type]
+        for task in tasks
+        for label, *_ in methods
+    }
+    best = {t: min(np.mean(v) for (task, _), v in finals.items() if task == t and v) for t in tasks}
+    lines = ["| method | " + " | ".join(tasks) + " |", "|---|" + "---|" * len(tasks)]
+    for label, *_ in methods:
+        cells = []
+        for task in tasks:
+            final, reference = finals[(task, label)], finals[(task, REFERENCE)]
+            if not final:
+                cells.append("")
+                continue
+            cell = f"{np.mean(final):.3g} ± {np.std(final):.2g}"
+            cell = f"**{cell}**" if np.mean(final) == best[task] else cell
+            if label != REFERENCE:
+                cell += f" (p = {ttest_ind(final, reference, equal_var=False).pvalue:.2g})"
+            cells.append(cell)
+        if any(cells):
+            lines.append(f"| {label} | " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("study", choices=list(STUDIES))
@@ -197,38 +227,43 @@ def main() -> None:
     parser.add_argument("--iterations", type=int, default=100, help="a longer budget writes -<N> files")
     parser.add_argument("--tasks", nargs="+", choices=[t for t, _ in TASKS], default=list(DEFAULT_TASKS))
     parser.add_argument("--methods", nargs="+", help="labels of the study's methods to run (default: all)")
+    parser.add_argument("--tables", action="store_true", help="write the tables from the CSV file only")
     args = parser.parse_args()
     labels = [label for label, *_ in STUDIES[args.study]]
     chosen = labels if args.methods is None else args.methods
     if unknown := [m for m in chosen if m not in labels]:
         parser.error(f"unknown methods {unknown}; the study's: {labels}")
-    jobs = [
-        (task_name, grouping, label, algorithm, profile, overrides, seed, args.iterations)
-        for task_name, grouping in TASKS
-        if task_name in args.tasks
-        for label, algorithm, profile, overrides in STUDIES[args.study]
-        if label in chosen
-        for seed in range(args.seeds)
-    ]
-    rows = run_jobs(one_run, jobs, args.workers, initializer=warm_up)
-    RESULTS.mkdir(exist_ok=True)
     name = f"ablation-{args.study}" + ("" if args.iterations == 100 else f"-{args.iterations}")
     if tuple(args.tasks) != DEFAULT_TASKS:
         name += "-" + "-".join(args.tasks)
     path = RESULTS / f"{name}.csv"
-    if path.exists():  # keep the other methods' rows, in the study's order
-        kept = [r for r in store.read_csv_numbers(path) if r["method"] not in chosen]
-        rows = sorted(
-            kept + rows,
-            key=lambda r: (
-                [t for t, _ in TASKS].index(str(r["task"])),
-                labels.index(str(r["method"])),
-                r["seed"],
-            ),
-        )
-    store.write_csv(path, rows, list(rows[0]))
+    if args.tables:
+        rows = store.read_csv_numbers(path)
+    else:
+        jobs = [
+            (task_name, grouping, label, algorithm, profile, overrides, seed, args.iterations)
+            for task_name, grouping in TASKS
+            if task_name in args.tasks
+            for label, algorithm, profile, overrides in STUDIES[args.study]
+            if label in chosen
+            for seed in range(args.seeds)
+        ]
+        rows = run_jobs(one_run, jobs, args.workers, initializer=warm_up)
+        RESULTS.mkdir(exist_ok=True)
+        if path.exists():  # keep the other methods' rows, in the study's order
+            kept = [r for r in store.read_csv_numbers(path) if r["method"] not in chosen]
+            rows = sorted(
+                kept + rows,
+                key=lambda r: (
+                    [t for t, _ in TASKS].index(str(r["task"])),
+                    labels.index(str(r["method"])),
+                    r["seed"],
+                ),
+            )
+        store.write_csv(path, rows, list(rows[0]))
     summary = table(rows, STUDIES[args.study], args.iterations)
     (RESULTS / f"{name}.md").write_text(summary)
+    (RESULTS / f"{name}-final.md").write_text(final_table(rows, STUDIES[args.study]))
     print(summary)
 
 

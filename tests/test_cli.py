@@ -203,6 +203,13 @@ def test_help_shows_the_task_forms_and_the_defaults(capsys):
     assert "gym-state:<env id>" in text and "(default: 30)" in text and "(default: bimanual)" in text
 
 
+def test_the_profile_help_names_every_profile_of_groups():
+    from groupps.algorithms.groups import PROFILES
+    from groupps.cli import PROFILE_HELP
+
+    assert all(name in PROFILE_HELP for name in PROFILES)
+
+
 def test_inspect_and_animate_a_tiny_run(tmp_path, capsys):
     out = tmp_path / "out"
     tiny = ["--iterations", "2", "--rollouts", "10", "--keep", "5", "--seeds", "1", "--workers", "1"]

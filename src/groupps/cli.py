@@ -53,13 +53,19 @@ class _HelpWithDefaults(argparse.ArgumentDefaultsHelpFormatter):
         return super()._get_help_string(action)
 
 
+PROFILE_HELP = (
+    "hyperparameter profile: default or paper for every algorithm (groups also has rotation, adaptive "
+    "and memory; 'groupps list algorithms' shows each profile's settings)"
+)
+"""Written out, not built from the registry, which would import the algorithms at every start (a
+test checks that it names every profile)."""
+
+
 def _add_common(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--profile",
         default="default",
-        help="hyperparameter profile: default or paper for every algorithm (groups also has rotation and "
-        "adaptive; "
-        "'groupps list algorithms' shows each profile's settings)",
+        help=PROFILE_HELP,
     )
     parser.add_argument(
         "--iterations",
