@@ -33,6 +33,7 @@ from groupps.experiments.factors import (
 from groupps.experiments.figures import save_figure, synergy_figure
 from groupps.experiments.locomotion import ARS_TABLE_1, DEFAULT_ENVIRONMENTS, locomotion
 from groupps.experiments.locomotion import check as check_locomotion
+from groupps.experiments.profiles import profile_for
 from groupps.experiments.reproduce import EXPERIMENTS, experiment, reproduce, specs
 from groupps.experiments.runner import NO_GROUPING, RunSpec, check_sweep, load_run, run_sweep
 from groupps.experiments.scaling import FAMILIES, all_specs, experiments, scaling
@@ -55,7 +56,8 @@ class _HelpWithDefaults(argparse.ArgumentDefaultsHelpFormatter):
 
 PROFILE_HELP = (
     "hyperparameter profile: default or paper for every algorithm (groups also has rotation, adaptive "
-    "and memory; 'groupps list algorithms' shows each profile's settings)"
+    "and memory), or one per algorithm, such as groups=memory (the others default) or "
+    "paper,groups=rotation; 'groupps list algorithms' shows each profile's settings"
 )
 """Written out, not built from the registry, which would import the algorithms at every start (a
 test checks that it names every profile)."""
@@ -215,7 +217,7 @@ def _run(args: argparse.Namespace, console: Console) -> None:
             iterations=args.iterations,
             rollouts=args.rollouts,
             keep=args.keep,
-            profile=args.profile,
+            profile=profile_for(args.profile, args.algorithm),
             reuse=args.reuse,
             cma_options=cma_options,
             task_options=task_options,

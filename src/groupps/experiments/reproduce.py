@@ -17,6 +17,7 @@ from groupps.checks import check_integer
 from groupps.experiments import leglift, store
 from groupps.experiments.backends import Backend
 from groupps.experiments.figures import learning_curves, save_figure
+from groupps.experiments.profiles import profile_for
 from groupps.experiments.runner import NO_GROUPING, RunSpec, run_sweep
 from groupps.experiments.summary import MethodKey, summarise
 from groupps.names import unknown_name
@@ -139,7 +140,7 @@ def specs(exp: Experiment, *, seeds: int, iterations: int, profile: str) -> list
             iterations=iterations,
             rollouts=exp.rollouts,
             keep=exp.keep,
-            profile=profile,
+            profile=profile_for(profile, algorithm),
             reuse=exp.reuse if reuses_samples(algorithm) else 0,
         )
         for (algorithm, grouping), _ in exp.methods
@@ -175,7 +176,7 @@ def run_experiment(
     labels = dict(exp.methods)
     for entry in summary:
         entry["method"] = labels[(entry["algorithm"], entry["grouping"])]
-        entry["profile"] = profile
+        entry["profile"] = profile_for(profile, entry["algorithm"])
     columns = ["method", "profile", *(k for k in summary[0] if k not in ("method", "profile"))]
     store.write_csv(Path(out) / "summary.csv", summary, columns)
     fig = learning_curves(
