@@ -1,6 +1,6 @@
 """The initial exploration scale on the locomotion bodies (run on demand, not a test).
 
-    python benchmarks/locomotion_scale.py [--workers 2] [--all]
+    python benchmarks/locomotion_scale.py [--workers 2] [--all] [--seeds 5] [--environments ID ...]
 
 Every method of ``groupps reproduce locomotion`` starts from its ``default`` profile's initial
 variance per controller entry (GrouPS 1.0, CMA-ES 0.35), chosen on the bimanual task with time
@@ -9,8 +9,9 @@ variance v gives actions of standard deviation about sqrt(v p), several times th
 v = 1. This runs GrouPS and CMA-ES at v = 0.1 (and GrouPS at 0.35 on Hopper and Walker2d), and
 GrouPS's ``adaptive`` and ``memory`` profiles at 0.1, with the study's budgets and seeds, and writes
 ``benchmarks/results/locomotion-scale.csv`` (one row per run) and ``locomotion-scale.md`` (mean ±
-std of the final return over the 5 seeds). Configurations already in the CSV are kept, unless
-``--all`` runs every one again.
+std of the final return over the seeds). Runs already in the CSV are kept, unless ``--all`` runs
+every one again; ``--seeds N`` adds the missing seeds up to N, and ``--environments`` restricts the
+new runs to those bodies.
 """
 
 from __future__ import annotations
@@ -49,6 +50,7 @@ RUNS = (
 KEY = ("environment", "algorithm", "grouping", "initial_variance", "profile")
 """The columns that name a configuration."""
 SEEDS = 5
+"""Seeds 0..4 unless ``--seeds`` asks for more."""
 
 
 def one_run(job: tuple[str, str, str, float, str, int]) -> dict[str, object]:
@@ -112,11 +114,19 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--all", action="store_true", help="run every configuration again")
+    parser.add_argument("--seeds", type=int, default=SEEDS, help="seeds 0..N-1 of every configuration")
+    parser.add_argument("--environments", nargs="+", choices=sorted({run[0] for run in RUNS}))
     args = parser.parse_args()
     path = RESULTS / "locomotion-scale.csv"
     kept = [] if args.all or not path.exists() else store.read_csv_numbers(path)
-    done = {configuration(row) for row in kept}
-    jobs = [(*run, seed) for run in RUNS if run not in done for seed in range(SEEDS)]
+    done = {(configuration(row), row["seed"]) for row in kept}
+    jobs = [
+        (*run, seed)
+        for run in RUNS
+        if args.environments is None or run[0] in args.environments
+        for seed in range(args.seeds)
+        if (run, seed) not in done
+    ]
     fresh = run_jobs(one_run, jobs, args.workers) if jobs else []
     rows = [{**row, "profile": configuration(row)[-1]} for row in kept] + fresh
     rows.sort(key=lambda r: (RUNS.index(configuration(r)), r["seed"]))  # type: ignore[arg-type]
