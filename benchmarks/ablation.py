@@ -26,7 +26,8 @@ Per GrouPS run it also records the VB sweeps used per update (the convergence st
 most 20), K and the effective latent dimension of the final policy (factors active in some group,
 see :mod:`groupps.algorithms.activity`), the final step size sigma and, on the synergy task, the
 largest principal angle between span(W*) and W's dominant subspace and whether the active factors
-per group match the truth.
+per group match the truth; for CMA-ES, on the synergy task, the same angle for the dominant
+subspace of its covariance of the actions' weights (summed over the features).
 """
 
 from __future__ import annotations
@@ -40,6 +41,7 @@ from progress_pool import run_jobs
 from scipy.stats import ttest_ind
 
 from groupps import GrouPS
+from groupps.algorithms import cmaes
 from groupps.algorithms.activity import effective_latent_dim, factor_activity
 from groupps.algorithms.vb import fit_group_factor_analysis
 from groupps.experiments import store
@@ -101,6 +103,16 @@ def warm_up() -> None:
         opt.tell(opt.ask(), np.ones(4))
 
 
+def action_covariance_factor(opt: cmaes.CMAES) -> np.ndarray:
+    """A factor F (D, D) of CMA-ES's covariance of the actions' weights, F F^T = sum over features j
+    of C[(d, j), (e, j)]: its dominant subspace is compared with the true synergies as GrouPS's W is
+    (for full CMA-ES; pycma keeps the (D p) x (D p) matrix C)."""
+    d, p = opt.shape
+    c = np.asarray(opt.es.sm.covariance_matrix).reshape(d, p, d, p)
+    values, vectors = np.linalg.eigh(np.einsum("ipjp->ij", c))
+    return vectors * np.sqrt(np.clip(values, 0.0, None))
+
+
 def one_run(job: tuple[str, str, str, str, str, dict[str, object], int, int]) -> dict[str, object]:
     task_name, grouping, label, algorithm, profile, overrides, seed, iterations = job
     spec = RunSpec(
@@ -148,6 +160,8 @@ def one_run(job: tuple[str, str, str, str, str, dict[str, object], int, int]) ->
             active = factor_activity(opt.alpha)[: task.n_groups]
             found = sorted(tuple(int(m) for m in np.flatnonzero(col)) for col in active.T if col.any())
             row["activity_match"] = int(found == sorted(task.patterns))
+    elif algorithm == "cmaes" and isinstance(task, SynergyTask):
+        row["angle_deg"] = float(subspace_angles_deg(task.synergies, action_covariance_factor(opt)).max())
     return row
 
 
