@@ -83,12 +83,6 @@ STUDIES: dict[str, tuple[Method, ...]] = {
         ("GrouPS + step-size control (CSA)", "groups", "default", {"step_size": "csa"}),
         ("GrouPS + rank weights + CSA", "groups", "default", {"weights": "rank", "step_size": "csa"}),
         ("GrouPS + rank weights + CSA + memory 0.3", "groups", "memory", {}),
-        (
-            "GrouPS + rank weights + CSA + memory 0.3, centred on the generating mean",
-            "groups",
-            "memory",
-            {"memory_centre": "generating"},
-        ),
         CMAES,
     ),
 }

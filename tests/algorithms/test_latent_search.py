@@ -186,37 +186,3 @@ def test_per_rollout_features_that_are_all_the_same_give_the_shared_fit():
 def test_unknown_state_fit_is_refused():
     with pytest.raises(ValueError, match="state_fit must be 'controllers' or 'actions'"):
         GrouPS(np.ones((STEPS, 3)), [[0, 1, 2]], state_fit="states")
-
-
-def spread_along_slope(centre, seed, iterations=15):
-    """The fitted covariance W W^T + diag(1/tau) along u and across it, after climbing the slope
-    R = exp(u . k) (returns rising along u) with the memory centred as ``centre`` says (weak tau
-    prior, no step-size control)."""
-    u = np.ones(D) / np.sqrt(D)
-    opt = GrouPS(
-        PHI, [list(range(D))], latent_dim=2, population_size=2 * H, keep=H, memory=0.2,
-        memory_centre=centre, weights="rank", seed=seed, a_tau=1e-3, b_tau=1e-3,
-    )  # fmt: skip
-    for _ in range(iterations):
-        k = opt.ask()
-        opt.tell(k, np.exp(k[:, :, 0] @ u))
-    cov = opt.w @ opt.w.T + np.diag(1 / opt.tau[opt.grouping.group_of])
-    across = (np.trace(cov) - u @ cov @ u) / (D - 1)
-    return u @ cov @ u, across
-
-
-@pytest.mark.parametrize("seed", range(3))
-def test_centred_on_the_generating_mean_the_spread_grows_along_the_direction_of_progress(seed):
-    """The steps around the fitted mean lose their spread along the slope (selection moves the mean
-    that way): no more spread along it than across. Around the mean that drew them they gain it, as
-    in CMA-ES's rank-mu update."""
-    along_fitted, across_fitted = spread_along_slope("fitted", seed)
-    along_generating, across_generating = spread_along_slope("generating", seed)
-    assert along_fitted <= across_fitted * (1 + 1e-9)
-    assert along_generating > 2 * across_generating
-    assert along_generating > 10 * along_fitted
-
-
-def test_an_unknown_memory_centre_is_refused():
-    with pytest.raises(ValueError, match="memory_centre must be 'fitted' or 'generating', got 'old'"):
-        GrouPS(PHI, [[0, 1]], memory=0.3, memory_centre="old")

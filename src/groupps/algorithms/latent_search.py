@@ -49,10 +49,6 @@ class LatentSearchConfig(Config):
         iteration and of earlier ones, an earlier iteration's weight decayed by (1 - c) per
         iteration (``docs/exploration.md``; the steps are remembered by their second moment,
         :mod:`groupps.algorithms.memory`); M still comes from this iteration's fit
-    memory_centre : ``"fitted"``: the remembered steps are the kept rollouts around the mean fitted
-        to them (which shrinks their spread along the direction of progress); ``"generating"``:
-        around the mean that drew them, as CMA-ES's rank-mu update centres its steps (Hansen's
-        tutorial, Eq. 47), so that the spread grows along the direction of progress
     state_fit : with state features (``features`` given to :meth:`~LatentSearch.tell`):
         ``"controllers"`` fits the kept controllers in the mean metric of the features they saw
         (:meth:`~groupps.algorithms.vb.GFAData.from_controllers`), so that M stays between the
@@ -71,7 +67,6 @@ class LatentSearchConfig(Config):
     weights: WeightScheme = "returns"
     step_size: str = "none"
     memory: float | None = None
-    memory_centre: str = "fitted"
     state_fit: str = "controllers"
 
     def __post_init__(self) -> None:
@@ -85,7 +80,6 @@ class LatentSearchConfig(Config):
         check_choice("weights", self.weights, ("returns", "rank"))
         check_choice("step_size", self.step_size, ("none", "csa"))
         check_choice("state_fit", self.state_fit, ("controllers", "actions"))
-        check_choice("memory_centre", self.memory_centre, ("fitted", "generating"))
         if self.memory is not None and not (
             isinstance(self.memory, int | float) and np.isfinite(self.memory) and 0 < self.memory <= 1
         ):
@@ -167,15 +161,13 @@ class LatentSearch(Optimizer):
             k = self.m + (k - self.m) / self.sigma
         post = self._fit(self._data(k, index, weights, features))
         self.posterior = post
-        generating_mean = self.m
         shift, sigma = post.m_mean - self.m, self.sigma  # the shift is in units of sigma
         self.m = post.m_mean if sigma == 1.0 else self.m + sigma * shift
         if self.step_size is not None:  # whitened by the covariance that drew the rollouts
             noise_variance = 1.0 / self.tau[self.grouping.group_of]
             self.step_size.update(whiten(shift, self.w, noise_variance), effective_sample_size(weights))
         if self._memory is not None:
-            centre = post.m_mean if self.config.memory_centre == "fitted" else generating_mean
-            post = self._fit_spread(self._data(k - centre, index, weights, features), self._memory)
+            post = self._fit_spread(self._data(k - post.m_mean, index, weights, features), self._memory)
         self.w = self.resize * post.w_mean
         self.tau = post.tau_mean / self.resize
         self.alpha = post.alpha_mean
