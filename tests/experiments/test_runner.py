@@ -136,3 +136,22 @@ def test_a_crafted_run_checkpoint_is_refused_by_field(tmp_path):
     rewrite(path, bad_previous, out=tmp_path / "previous.ckpt")
     with pytest.raises(ValueError, match=r"run\.previous\.returns must be an array"):
         run(spec, checkpoint_path=tmp_path / "previous.ckpt")
+
+
+def test_a_sweep_checked_twice_builds_each_spec_once(monkeypatch):
+    """The command line checks a sweep before its progress bar, and run_sweep checks it again."""
+    from groupps.experiments.runner import RunSpec, check_sweep
+
+    built = []
+    original = RunSpec.build
+
+    def counting_build(self, *args, **kwargs):
+        built.append(self)
+        return original(self, *args, **kwargs)
+
+    monkeypatch.setattr(RunSpec, "build", counting_build)
+    specs = [RunSpec(seed=seed, iterations=3, task_options='{"n_links": 6}') for seed in (101, 102)]
+    assert check_sweep(specs) == check_sweep(specs)
+    assert built == specs
+    with pytest.raises(ValueError, match="the same run twice"):
+        check_sweep([specs[0], specs[0]])

@@ -21,7 +21,7 @@ from __future__ import annotations
 import json
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import asdict, dataclass
-from functools import partial
+from functools import lru_cache, partial
 from pathlib import Path
 from typing import Any, NamedTuple
 
@@ -392,9 +392,16 @@ def check_sweep(specs: Sequence[RunSpec]) -> tuple[str, ...]:
     tasks = {spec.task for spec in specs}
     if len(tasks) != 1:
         raise ValueError(f"a sweep's runs must share one task, got {sorted(tasks)}")
-    for spec in specs:
-        task, _ = spec.build()
-        task.close()  # a gymnasium task holds an environment
+    return [_checked_columns(spec) for spec in specs][-1]
+
+
+@lru_cache(maxsize=4096)
+def _checked_columns(spec: RunSpec) -> tuple[str, ...]:
+    """Build ``spec`` (closing the task: a gymnasium task holds an environment) and return its result
+    columns. A spec that passed is not built again in this process: the command line checks a sweep
+    before its progress bar shows, and :func:`run_sweep` checks it again."""
+    task, _ = spec.build()
+    task.close()
     return columns(task)
 
 
