@@ -45,6 +45,8 @@ RUNS = (
     ("Walker2d-v5", "groups", "one", 0.35, "default"),
     ("Walker2d-v5", "groups", "one", 0.1, "default"),
     ("Walker2d-v5", "cmaes", NO_GROUPING, 0.1, "default"),
+    ("Ant-v5", "groups", "legs", 0.1, "memory"),
+    ("Ant-v5", "cmaes", NO_GROUPING, 0.1, "default"),
 )
 """(environment, algorithm, grouping, initial variance, profile)."""
 KEY = ("environment", "algorithm", "grouping", "initial_variance", "profile")
