@@ -107,9 +107,8 @@ def table(rows: list[dict[str, object]]) -> str:
 
 
 def configuration(row: dict[str, object]) -> tuple[object, ...]:
-    """The configuration a row of the CSV belongs to (rows written before the profile column were
-    of the default profile)."""
-    return tuple(row.get(column, "default") for column in KEY)
+    """The configuration a row of the CSV belongs to."""
+    return tuple(row[column] for column in KEY)
 
 
 def main() -> None:
@@ -130,7 +129,7 @@ def main() -> None:
         if (run, seed) not in done
     ]
     fresh = run_jobs(one_run, jobs, args.workers) if jobs else []
-    rows = [{**row, "profile": configuration(row)[-1]} for row in kept] + fresh
+    rows = kept + fresh
     rows.sort(key=lambda r: (RUNS.index(configuration(r)), r["seed"]))  # type: ignore[arg-type]
     RESULTS.mkdir(exist_ok=True)
     store.write_csv(path, rows, [*KEY, "seed", "episodes", "final_return"])

@@ -222,16 +222,16 @@ def profile_tells(repeat: int) -> dict[str, object]:
     cma_tell_fn, cma_ask = cma_tell()
     times = interleaved_median_times([*tells, cma_tell_fn], repeat * 5, [*setups, cma_ask])
     results: dict[str, object] = {"pycma_tell_s": times[-1]}
-    for (name, opt), seconds in zip(optimizers.items(), times, strict=False):
-        memory = opt._memory
+    for (name, opt), seconds in zip(optimizers.items(), times[:-1], strict=True):
+        memory_bytes = 0 if opt._memory is None else opt._memory.moment.nbytes
         results[name] = {
             "tell_s": seconds,
             "ratio_to_pycma_tell": seconds / times[-1],
-            "memory_bytes": 0 if memory is None else memory.moment.nbytes,
+            "memory_bytes": memory_bytes,
         }
         print(
             f"d. GrouPS {name:8s} tell: {seconds * 1e3:6.2f} ms, {seconds / times[-1]:.2f} x pycma's tell "
-            f"({times[-1] * 1e3:.2f} ms); memory {results[name]['memory_bytes']} bytes"  # type: ignore[index]
+            f"({times[-1] * 1e3:.2f} ms); memory {memory_bytes} bytes"
         )
     return results
 

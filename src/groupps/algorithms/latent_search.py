@@ -251,11 +251,13 @@ class LatentSearch(Optimizer):
                 raise state.error("memory_weights", "must be empty: this optimiser has no memory")
             if self.memory is None:
                 return None
-            memory = StepMemory.empty(1.0, self.action_dim)  # the weights are decayed already
-            if weights.size:
-                memory.remember(vb.GFAData.from_controllers(steps, self.features, weights, self.grouping))
-            memory.rate = self.memory
-            return memory
+            if not weights.size:
+                return StepMemory.empty(self.memory, self.action_dim)
+            remembered = vb.GFAData.from_controllers(steps, self.features, weights, self.grouping)
+            # the weights are decayed already: their sums are the memory as it stands
+            return StepMemory(
+                self.memory, remembered.step_moment(), remembered.weighted_steps, remembered.log_2pi_s
+            )
         if self.memory is None:
             if not state.is_none("memory"):
                 raise state.error("memory", "must be null: this optimiser has no memory")
