@@ -10,7 +10,7 @@ each run is built by :class:`groupps.experiments.runner.RunSpec`, so its numbers
   Eq. 11 (``ard_rank``);
 - ``exploration``: rank weights (``weights="rank"``), cumulative step-size adaptation
   (``step_size="csa"``), both, and both with a memory of the exploration (``memory=0.3``, the
-  ``memory`` profile).
+  ``memory`` profile); PePPEr with its default and with the same levers (its ``memory`` profile).
 
 Writes one row per run to ``benchmarks/results/ablation-<study>.csv``, the summary table (mean ±
 std over seeds, Welch's p against GrouPS's default) to ``ablation-<study>.md`` and the final values
@@ -26,8 +26,9 @@ Per GrouPS run it also records the VB sweeps used per update (the convergence st
 most 20), K and the effective latent dimension of the final policy (factors active in some group,
 see :mod:`groupps.algorithms.activity`), the final step size sigma and, on the synergy task, the
 largest principal angle between span(W*) and W's dominant subspace and whether the active factors
-per group match the truth; for CMA-ES, on the synergy task, the same angle for the dominant
-subspace of its covariance of the actions' weights (summed over the features).
+per group match the truth; per PePPEr run K, sigma and the angle of its W; for CMA-ES, on the
+synergy task, the same angle for the dominant subspace of its covariance of the actions' weights
+(summed over the features).
 """
 
 from __future__ import annotations
@@ -83,6 +84,8 @@ STUDIES: dict[str, tuple[Method, ...]] = {
         ("GrouPS + step-size control (CSA)", "groups", "default", {"step_size": "csa"}),
         ("GrouPS + rank weights + CSA", "groups", "default", {"weights": "rank", "step_size": "csa"}),
         ("GrouPS + rank weights + CSA + memory 0.3", "groups", "memory", {}),
+        ("PePPEr (default)", "pepper", "default", {}),
+        ("PePPEr + rank weights + CSA + memory 0.3", "pepper", "memory", {}),
         CMAES,
     ),
 }
@@ -151,12 +154,14 @@ def one_run(job: tuple[str, str, str, str, str, dict[str, object], int, int]) ->
         "angle_deg": "",
         "activity_match": "",
     }
-    if algorithm == "groups":
+    if algorithm in ("groups", "pepper"):
         row["latent_dim"] = opt.latent_dim
         row["sigma"] = opt.sigma
-        row["effective_k"] = effective_latent_dim(opt.alpha)
         if isinstance(task, SynergyTask):
             row["angle_deg"] = float(subspace_angles_deg(task.synergies, opt.w).max())
+    if algorithm == "groups":  # PePPEr's EM has no ARD precisions
+        row["effective_k"] = effective_latent_dim(opt.alpha)
+        if isinstance(task, SynergyTask):
             active = factor_activity(opt.alpha)[: task.n_groups]
             found = sorted(tuple(int(m) for m in np.flatnonzero(col)) for col in active.T if col.any())
             row["activity_match"] = int(found == sorted(task.patterns))

@@ -203,11 +203,13 @@ def test_help_shows_the_task_forms_and_the_defaults(capsys):
     assert "gym-state:<env id>" in text and "(default: 30)" in text and "(default: bimanual)" in text
 
 
-def test_the_profile_help_names_every_profile_of_groups():
-    from groupps.algorithms.groups import PROFILES
+def test_the_profile_help_names_every_profile_of_every_algorithm():
+    from groupps.algorithms import ALGORITHMS, algorithm_module
     from groupps.cli import PROFILE_HELP
 
-    assert all(name in PROFILE_HELP for name in PROFILES)
+    for algorithm in ALGORITHMS:
+        extra = [name for name in algorithm_module(algorithm).PROFILES if name not in ("default", "paper")]
+        assert all(name in PROFILE_HELP for name in extra) and (not extra or algorithm in PROFILE_HELP)
 
 
 def test_inspect_and_animate_a_tiny_run(tmp_path, capsys):

@@ -13,3 +13,13 @@ def test_pepper_has_one_group_and_em_raises_the_likelihood_of_its_fit():
     k = opt.ask()
     opt.tell(k, quadratic_return(k))
     assert opt.posterior.m_mean.shape == (3, 5) and np.all(opt.posterior.w_cov == 0)
+
+
+def test_pepper_has_the_exploration_profiles_of_groups_with_the_same_levers():
+    from groupps.algorithms import groups, pepper
+
+    for name in ("adaptive", "memory"):
+        ours, theirs = pepper.PROFILES[name], groups.PROFILES[name]
+        levers = ("weights", "step_size", "memory", "weight_total", "keep", "latent_dim")
+        assert [getattr(ours, lever) for lever in levers] == [getattr(theirs, lever) for lever in levers]
+        assert ours.replace(weights="returns", step_size="none", memory=None) == pepper.PROFILES["default"]

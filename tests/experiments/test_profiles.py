@@ -61,12 +61,12 @@ def test_the_command_line_refuses_a_profile_an_algorithm_lacks(tmp_path, capsys)
                 "--iterations",
                 "1",
                 "--profile",
-                "pepper=memory",
+                "pepper=rotation",
                 "--out",
                 str(out),
             ]
         )
         == 2
     )
-    assert "unknown profile 'memory'" in capsys.readouterr().err
+    assert "unknown profile 'rotation'" in capsys.readouterr().err
     assert not out.exists()

@@ -29,11 +29,17 @@ class PePPErConfig(LatentSearchConfig):
     initial_variance: float = 0.7
 
 
+_DEFAULT = PePPErConfig()
 PROFILES: dict[str, PePPErConfig] = {
     "paper": PePPErConfig(initial_variance=10**1.5, resize=np.sqrt(1.09)),
-    "default": PePPErConfig(),
+    "default": _DEFAULT,
+    "adaptive": _DEFAULT.replace(weights="rank", step_size="csa"),
+    "memory": _DEFAULT.replace(weights="rank", step_size="csa", memory=0.3),
 }
-"""``paper``: resize sqrt(1.09), 20 EM iterations, 6 latent dimensions, initial variance 10^1.5."""
+"""``paper``: resize sqrt(1.09), 20 EM iterations, 6 latent dimensions, initial variance 10^1.5;
+``adaptive`` and ``memory``: the default with GrouPS's exploration levers of the profiles of those
+names (rank weights and step-size control; and a memory at rate 0.3), so that PePPEr and GrouPS
+compare with the same exploration (``docs/exploration.md``)."""
 
 
 MIN_NOISE_VARIANCE = 1e-100
