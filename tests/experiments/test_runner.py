@@ -10,9 +10,9 @@ from functools import partial
 import numpy as np
 import pytest
 
-from groupps.algorithms import ALGORITHMS, uses_groups
+from groupps.algorithms import ALGORITHMS, algorithm_module, uses_groups
 from groupps.cli import main
-from groupps.experiments.runner import RunSpec, run
+from groupps.experiments.runner import NO_GROUPING, RunSpec, run
 from groupps.tasks import TASKS, SynergyTask
 
 ARGS = ["--iterations", "60", "--rollouts", "10", "--keep", "5", "--seeds", "3", "--checkpoint-every", "5"]
@@ -155,3 +155,16 @@ def test_a_sweep_checked_twice_builds_each_spec_once(monkeypatch):
     assert built == specs
     with pytest.raises(ValueError, match="the same run twice"):
         check_sweep([specs[0], specs[0]])
+
+
+@pytest.mark.parametrize("algorithm", sorted(ALGORITHMS))
+def test_a_run_scales_every_methods_starting_exploration_by_the_tasks_scale(algorithm):
+    grouping = "one" if uses_groups(algorithm) else NO_GROUPING
+    profile = algorithm_module(algorithm).PROFILES["default"]
+    setting = profile.exploration_setting
+    assert setting in profile.settings()
+    for task_name in ("bimanual", "bimanual-25"):
+        task, opt = RunSpec(task=task_name, algorithm=algorithm, grouping=grouping, seed=0).build()
+        assert getattr(opt.config, setting) == getattr(profile, setting) * task.exploration_scale
+    _, opt = RunSpec(task="bimanual-25", algorithm=algorithm, grouping=grouping, seed=0).build({setting: 0.5})
+    assert getattr(opt.config, setting) == 0.5  # a variance given is taken as it is

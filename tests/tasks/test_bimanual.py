@@ -117,6 +117,22 @@ def test_twelve_links_with_every_other_joint_straight_equal_six_links():
     assert twelve.evaluate(np.zeros((24, 11)))["summed_distance"] == pytest.approx(217.0, abs=0.01)
 
 
+@pytest.mark.parametrize("n_links", [2, 12, 25, 50])
+def test_joint_noise_at_the_exploration_scale_moves_the_straight_tips_as_on_the_papers_task(n_links):
+    """Monte Carlo through the forward kinematics: tip covariance of small independent joint noise
+    around the straight arms, at variance v on the paper's task and v * exploration_scale on n links."""
+    rng = np.random.default_rng(n_links)
+
+    def tip_variance(task, variance):
+        q = rng.standard_normal((40000, task.action_dim)) * np.sqrt(variance)
+        return task.end_effectors(q).var(axis=0).sum()
+
+    paper, family = BimanualReaching(), BimanualReaching(n_links)
+    assert paper.exploration_scale == 1.0
+    expected = tip_variance(paper, 1e-4)
+    assert tip_variance(family, 1e-4 * family.exploration_scale) == pytest.approx(expected, rel=0.03)
+
+
 def test_family_groupings_split_each_arm_into_proximal_and_distal():
     task = make_task("bimanual-25")
     sizes = [len(g) for g in task.groupings["four"].groups]

@@ -113,14 +113,17 @@ def make_optimizer(
     *,
     profile: str = "default",
     seed: int | np.random.SeedSequence | np.random.Generator | None = None,
+    exploration_scale: float = 1.0,
     **settings: Any,
 ) -> Optimizer:
-    """An optimiser by registry name, with a profile's settings and single ``settings`` changed.
+    """An optimiser by registry name, with a profile's settings, its exploration's variance at the
+    start scaled by ``exploration_scale`` (a task's :attr:`~groupps.tasks.base.Task.exploration_scale`)
+    and single ``settings`` changed (a variance given there is taken as it is).
 
     ``ValueError`` names an unknown algorithm, profile or setting.
     """
     module = algorithm_module(name)
-    config = lookup_profile(module.PROFILES, profile)
+    config = lookup_profile(module.PROFILES, profile).scaled_exploration(exploration_scale)
     optimizer: Optimizer = module.OPTIMIZER(features, grouping, config, seed=seed, **settings)
     return optimizer
 

@@ -51,9 +51,18 @@ class Config:
     """
 
     population_size: int = POPULATION_SIZE
+    exploration_setting: ClassVar[str]
+    """The setting that is the variance of a controller entry's exploration at the start, which
+    :meth:`scaled_exploration` scales."""
 
     def __post_init__(self) -> None:
         check_integer("population_size", self.population_size)
+
+    def scaled_exploration(self, scale: float) -> Self:
+        """A copy whose exploration at the start has ``scale`` times this one's variance (for a task's
+        :attr:`~groupps.tasks.base.Task.exploration_scale`)."""
+        name = self.exploration_setting
+        return self.replace(**{name: getattr(self, name) * scale})
 
     def replace(self, **changes: Any) -> Self:
         """A copy with ``changes``; ``ValueError`` naming an unknown setting, with the close ones."""

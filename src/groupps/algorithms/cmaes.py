@@ -61,6 +61,7 @@ class CMAESConfig(Config):
     population_size : lambda (see :class:`~groupps.algorithms.base.Config`)
     """
 
+    exploration_setting = "initial_variance"
     initial_variance: float = 0.35
     variant: str = "full"
     options: Mapping[str, Any] = field(default_factory=dict)

@@ -25,6 +25,7 @@ class IsotropicConfig(Config):
     population_size : see :class:`~groupps.algorithms.base.Config`
     """
 
+    exploration_setting = "variance"
     variance: float = 1.0
 
     def __post_init__(self) -> None:

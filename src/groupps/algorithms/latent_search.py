@@ -58,6 +58,7 @@ class LatentSearchConfig(Config):
     population_size : see :class:`~groupps.algorithms.base.Config`
     """
 
+    exploration_setting = "initial_variance"
     latent_dim: int = 6
     keep: int = KEEP
     initial_variance: float = 1.0

@@ -132,6 +132,7 @@ class RunSpec:
             grouping,
             profile=self.profile,
             seed=np.random.SeedSequence(self.seed),
+            exploration_scale=task.exploration_scale,
             population_size=self.rollouts,
             **({"keep": self.keep} if "keep" in settings_of(self.algorithm) else {}),  # CMA-ES ranks all
             **({"options": cma_options} if cma_options else {}),

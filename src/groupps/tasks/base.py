@@ -42,6 +42,10 @@ class Task(ABC):
     extra_metrics : further keys of :meth:`evaluate` that runs record (none by default)
     rng : the generator of a task whose returns or resets are random (None: deterministic); a run
         seeds it through :meth:`seed`
+    exploration_scale : the variance of a controller entry's exploration at the start, relative to
+        the paper's bimanual task (where every method's default was chosen): runs
+        (:class:`~groupps.experiments.runner.RunSpec`) multiply every method's profile by it; 1
+        unless the task says otherwise
     """
 
     name: str
@@ -53,6 +57,7 @@ class Task(ABC):
     metric: str
     extra_metrics: tuple[str, ...] = ()
     rng: np.random.Generator | None = None
+    exploration_scale: float = 1.0
 
     @abstractmethod
     def returns(self, controllers: NDArray[np.float64]) -> NDArray[np.float64]:

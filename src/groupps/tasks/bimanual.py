@@ -30,6 +30,12 @@ REACH = 6.0
 GOAL_RADIUS = 4.0
 
 
+def _tip_leverage(n_links: int) -> float:
+    """The sum over the joints of a straight arm of n links of length 6 / n of their squared
+    distances to the tip: ``sum_i (6 i / n)^2 = 6 (n + 1) (2 n + 1) / n``."""
+    return 6.0 * (n_links + 1) * (2 * n_links + 1) / n_links
+
+
 def _named(groups: list[list[str]], joints: list[str], name: str) -> Grouping:
     index = {j: i for i, j in enumerate(joints)}
     return Grouping.from_lists([[index[j] for j in g] for g in groups], name)
@@ -65,6 +71,14 @@ class BimanualReaching(Task):
     ----------
     n_links : links per arm, each of length 6 / n_links; the task's registry name is ``bimanual``
         for 6 and ``bimanual-<n>`` otherwise
+
+    Attributes
+    ----------
+    exploration_scale : the joints' variance at the start, relative to the paper's task, at which
+        independent noise on every joint moves the straight arms' tips as much as on the paper's
+        task: a tip's variance is then the joints' variance times the sum over the joints of their
+        squared distances to the tip, ``S(n) = 6 (n + 1) (2 n + 1) / n`` for n links of length 6 / n,
+        so the scale is ``S(6) / S(n)`` (1 for the paper's task, 0.147 for n = 50)
     """
 
     metric = "summed_distance"
@@ -75,6 +89,7 @@ class BimanualReaching(Task):
         self.n_links = int(n_links)
         self.name = "bimanual" if self.n_links == N_LINKS else f"bimanual-{self.n_links}"
         self.link_length = REACH / self.n_links
+        self.exploration_scale = _tip_leverage(N_LINKS) / _tip_leverage(self.n_links)
         self.joint_names: tuple[str, ...] = tuple(
             [f"{i}l" for i in range(1, self.n_links + 1)] + [f"{i}r" for i in range(1, self.n_links + 1)]
         )
