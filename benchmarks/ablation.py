@@ -11,7 +11,8 @@ each run is built by :class:`groupps.experiments.runner.RunSpec`, so its numbers
 - ``exploration``: rank weights (``weights="rank"``), cumulative step-size adaptation
   (``step_size="csa"``), both, and both with a memory of the exploration (``memory=0.3``, the
   ``memory`` profile); PePPEr with its default and with the same levers (its ``memory`` profile);
-- ``latent-dim``: the ``memory`` profile with K = 1, 2, 6 (the profile's) and 12 factors.
+- ``latent-dim``: the ``memory`` profile with K = 1, 2, 6 (the profile's) and 12 factors, and with
+  6 and the rotation step, which lets the ARD prune factors.
 
 Writes one row per run to ``benchmarks/results/ablation-<study>.csv``, the summary table (mean ±
 std over seeds, Welch's p against GrouPS's default) to ``ablation-<study>.md`` and the final values
@@ -92,6 +93,7 @@ STUDIES: dict[str, tuple[Method, ...]] = {
     "latent-dim": (
         DEFAULT,
         *((f"GrouPS memory, K = {k}", "groups", "memory", {"latent_dim": k}) for k in (1, 2, 6, 12)),
+        ("GrouPS memory, K = 6 with the rotation step", "groups", "memory", {"rotation": True}),
         CMAES,
     ),
 }
