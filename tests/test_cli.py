@@ -81,6 +81,13 @@ def test_same_seed_same_numbers_whatever_the_workers(tmp_path):
             ["--cma-option", "CMA_elitist=True"],
             "pycma options apply to the CMA-ES family only, not to groups",
         ),
+        (["--setting", "latent_dims=1"], "unknown setting 'latent_dims' of groups"),
+        (["--setting", "latent_dim=0"], "latent_dim must be an integer >= 1, got 0"),
+        (
+            ["--setting", "population_size=8"],
+            "'population_size' is not given as a setting but as the run's rollouts",
+        ),
+        (["--setting", "latent_dim"], "--setting takes NAME=VALUE"),
     ],
 )
 def test_bad_input_is_an_error_and_writes_nothing(tmp_path, capsys, args, message):
@@ -109,6 +116,17 @@ def test_pycma_options_reach_the_strategy_and_the_run_config(tmp_path):
 
     _, opt = RunSpec(algorithm="vkdcma", grouping="none", cma_options='{"CMA_elitist": true}').build()
     assert opt.es.opts["CMA_elitist"] is True and type(opt.es.sm).__name__ == "GaussVkDSampler"
+
+
+def test_settings_reach_the_optimiser_and_the_run_config(tmp_path):
+    args = ["run", *TINY, "--profile", "memory", "--setting", "latent_dim=1", "--setting", "memory=0.5"]
+    assert main([*args, "--workers", "1", "--out", str(tmp_path)]) == 0
+    config = (tmp_path / "runs" / "groups-four-seed0" / "config.json").read_text()
+    assert '"settings": "{\\"latent_dim\\": 1, \\"memory\\": 0.5}"' in config
+    from groupps.experiments.runner import RunSpec
+
+    _, opt = RunSpec(profile="memory", settings='{"latent_dim": 1, "memory": 0.5}').build()
+    assert (opt.latent_dim, opt.config.memory, opt.config.step_size) == (1, 0.5, "csa")
 
 
 def test_version_is_the_package_metadatas(capsys):

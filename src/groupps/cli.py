@@ -137,6 +137,16 @@ def _parser() -> argparse.ArgumentParser:
         "VALUE is a Python literal (a number, True, a quoted string, ...) or else taken as a string; "
         "repeat for several",
     )
+    run.add_argument(
+        "--setting",
+        action="append",
+        default=[],
+        metavar="NAME=VALUE",
+        help="a setting of the algorithm that replaces its profile's, for example --setting latent_dim=1 "
+        "or --setting initial_variance=0.1 (taken as it is, without the task's exploration scale); "
+        "'groupps list algorithms' shows each algorithm's settings; VALUE as for --cma-option; "
+        "repeat for several",
+    )
     _add_common(run)
     rep = command("reproduce", help="reproduce one of the paper's experiments")
     rep.add_argument("name", help=f"one of: {', '.join(EXPERIMENTS)}, scaling, locomotion")
@@ -208,6 +218,7 @@ def _run(args: argparse.Namespace, console: Console) -> None:
     groupings = args.grouping or [task.default_grouping if uses_groups(args.algorithm) else NO_GROUPING]
     cma_options = _options(args.cma_option, "--cma-option")
     task_options = _options(args.task_option, "--task-option")
+    settings = _options(args.setting, "--setting")
     runs = [
         RunSpec(
             task=args.task,
@@ -221,6 +232,7 @@ def _run(args: argparse.Namespace, console: Console) -> None:
             reuse=args.reuse,
             cma_options=cma_options,
             task_options=task_options,
+            settings=settings,
         )
         for grouping in groupings
         for seed in range(args.seeds)
@@ -236,8 +248,8 @@ def _run(args: argparse.Namespace, console: Console) -> None:
 
 
 def _options(pairs: Sequence[str], flag: str) -> str:
-    """``NAME=VALUE`` pairs of ``flag`` as a JSON object (``RunSpec.cma_options`` or
-    ``task_options``; ``""`` for none), values read as Python literals; the names are checked when
+    """``NAME=VALUE`` pairs of ``flag`` as a JSON object (``RunSpec.cma_options``, ``task_options``
+    or ``settings``; ``""`` for none), values read as Python literals; the names are checked when
     the runs are built."""
     if not pairs:
         return ""

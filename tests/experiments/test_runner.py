@@ -168,3 +168,30 @@ def test_a_run_scales_every_methods_starting_exploration_by_the_tasks_scale(algo
         assert getattr(opt.config, setting) == getattr(profile, setting) * task.exploration_scale
     _, opt = RunSpec(task="bimanual-25", algorithm=algorithm, grouping=grouping, seed=0).build({setting: 0.5})
     assert getattr(opt.config, setting) == 0.5  # a variance given is taken as it is
+
+
+def test_settings_of_a_run_replace_its_profiles_and_bad_ones_are_refused_by_name():
+    _, opt = RunSpec(task="bimanual-25", settings='{"latent_dim": 1, "initial_variance": 0.5}').build()
+    assert opt.latent_dim == 1 and opt.config.initial_variance == 0.5  # no exploration scale
+    with pytest.raises(ValueError, match=r"unknown setting 'latent_dims' of groups \(did you mean"):
+        RunSpec(settings='{"latent_dims": 1}').check()
+    with pytest.raises(ValueError, match="'keep' is not given as a setting but as the run's keep"):
+        RunSpec(settings='{"keep": 3}').check()
+    with pytest.raises(ValueError, match="'options' is not given as a setting but as the run's cma_options"):
+        RunSpec(algorithm="cmaes", grouping=NO_GROUPING, settings='{"options": {}}').check()
+    with pytest.raises(ValueError, match="latent_dim must be an integer >= 1"):
+        RunSpec(settings='{"latent_dim": 0}').build()
+
+
+def test_a_run_checkpoint_from_before_the_settings_field_resumes(tmp_path):
+    from tests.test_checkpoint import rewrite
+
+    spec = RunSpec(iterations=6, rollouts=10, keep=5)
+    path = tmp_path / "run.ckpt"
+    straight = run(spec, checkpoint_path=path, checkpoint_every=3)
+
+    def drop_settings(state):
+        del state["spec"]["settings"]
+
+    rewrite(path, drop_settings, out=tmp_path / "old.ckpt")
+    assert run(spec, checkpoint_path=tmp_path / "old.ckpt").rows == straight.rows

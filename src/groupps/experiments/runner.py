@@ -41,6 +41,7 @@ from groupps.checks import check_integer
 from groupps.experiments import store
 from groupps.experiments.backends import Backend, SerialBackend, one_blas_thread
 from groupps.grouping import Grouping
+from groupps.names import unknown_name
 from groupps.state import StateReader, generator_state
 from groupps.tasks import Task, grouping_of, make_task
 from groupps.weighting import KEEP, POPULATION_SIZE
@@ -75,6 +76,11 @@ class RunSpec:
     task_options: str = ""
     """Options of the task (keyword arguments of its constructor, see
     :func:`~groupps.tasks.make_task`) as a JSON object, for example ``'{"horizon": 1000}'``."""
+    settings: str = ""
+    """Settings of the algorithm that replace its profile's (the fields of its ``Config``, as
+    ``groupps list algorithms`` shows them) as a JSON object, for example ``'{"latent_dim": 1}'``; a
+    starting variance given here is taken as it is (the task's exploration scale does not apply).
+    ``rollouts``, ``keep`` and ``cma_options`` are their own fields."""
 
     def parsed_cma_options(self) -> dict[str, Any]:
         """``cma_options`` as a dict; ``ValueError`` unless it is a JSON object."""
@@ -83,6 +89,20 @@ class RunSpec:
     def parsed_task_options(self) -> dict[str, Any]:
         """``task_options`` as a dict; ``ValueError`` unless it is a JSON object."""
         return _json_object(self.task_options, "task_options")
+
+    def parsed_settings(self) -> dict[str, Any]:
+        """``settings`` as a dict; ``ValueError`` unless it is a JSON object of the algorithm's
+        settings, naming an unknown one with the close ones (their values are checked by
+        :meth:`build`)."""
+        settings = _json_object(self.settings, "settings")
+        own = {"population_size": "rollouts", "keep": "keep", "options": "cma_options"}
+        known = [s for s in settings_of(self.algorithm) if s not in own]
+        for name in settings:
+            if name in own:
+                raise ValueError(f"{name!r} is not given as a setting but as the run's {own[name]}")
+            if name not in known:
+                raise unknown_name("setting", name, known, f" of {self.algorithm}")
+        return settings
 
     @property
     def name(self) -> str:
@@ -102,6 +122,7 @@ class RunSpec:
             raise ValueError(f"reuse must be an integer in 0..rollouts={self.rollouts}, got {self.reuse}")
         if self.reuse and not reuses_samples(self.algorithm):
             raise ValueError(f"{self.algorithm} cannot be told reused samples (reuse must be 0)")
+        self.parsed_settings()
         if self.parsed_cma_options() and not takes_cma_options(self.algorithm):
             raise ValueError(f"pycma options apply to the CMA-ES family only, not to {self.algorithm}")
         if uses_groups(self.algorithm) and self.grouping == NO_GROUPING:
@@ -136,7 +157,7 @@ class RunSpec:
             population_size=self.rollouts,
             **({"keep": self.keep} if "keep" in settings_of(self.algorithm) else {}),  # CMA-ES ranks all
             **({"options": cma_options} if cma_options else {}),
-            **(overrides or {}),
+            **{**self.parsed_settings(), **(overrides or {})},
         )
         return task, optimizer
 
@@ -245,7 +266,8 @@ class _RunState:
     def restored(cls, saved: StateReader, spec: RunSpec) -> _RunState:
         """The run of a checkpoint's :meth:`tree`, on a fresh task and optimiser of ``spec``, every
         field validated."""
-        if saved.value("spec") != asdict(spec):
+        stored = saved.value("spec")  # fields added since the checkpoint take their defaults
+        if not isinstance(stored, dict) or {**asdict(RunSpec()), **stored} != asdict(spec):
             raise ValueError(f"{saved.where} is a checkpoint of another run: {saved.value('spec')}")
         task, optimizer = spec.build()
         task.restore_state(saved.child("task"))
