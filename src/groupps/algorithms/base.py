@@ -25,7 +25,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from groupps import checkpoint
 from groupps.arrays import as_controllers
-from groupps.checks import check_integer
+from groupps.checks import check_integer, check_positive
 from groupps.features import check_features
 from groupps.grouping import Grouping, as_grouping
 from groupps.names import unknown_name
@@ -61,6 +61,7 @@ class Config:
     def scaled_exploration(self, scale: float) -> Self:
         """A copy whose exploration at the start has ``scale`` times this one's variance (for a task's
         :attr:`~groupps.tasks.base.Task.exploration_scale`)."""
+        check_positive("the exploration scale", scale)
         name = self.exploration_setting
         return self.replace(**{name: getattr(self, name) * scale})
 

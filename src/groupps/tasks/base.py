@@ -44,8 +44,8 @@ class Task(ABC):
         seeds it through :meth:`seed`
     exploration_scale : the variance of a controller entry's exploration at the start, relative to
         the paper's bimanual task (where every method's default was chosen): runs
-        (:class:`~groupps.experiments.runner.RunSpec`) multiply every method's profile by it; 1
-        unless the task says otherwise
+        (:class:`~groupps.experiments.runner.RunSpec`) multiply every method's starting variance by
+        it; 1 unless the task says otherwise (finite and > 0)
     """
 
     name: str
