@@ -10,7 +10,8 @@ each run is built by :class:`groupps.experiments.runner.RunSpec`, so its numbers
   Eq. 11 (``ard_rank``);
 - ``exploration``: rank weights (``weights="rank"``), cumulative step-size adaptation
   (``step_size="csa"``), both, and both with a memory of the exploration (``memory=0.3``, the
-  ``memory`` profile); PePPEr with its default and with the same levers (its ``memory`` profile);
+  ``memory`` profile), the memory shrunk (``memory_shrinkage=True``); PePPEr with its default and
+  with the same levers (its ``memory`` profile);
 - ``latent-dim``: the ``memory`` profile with K = 1, 2, 6 (the profile's) and 12 factors, and with
   6 and the rotation step, which lets the ARD prune factors.
 
@@ -86,6 +87,7 @@ STUDIES: dict[str, tuple[Method, ...]] = {
         ("GrouPS + step-size control (CSA)", "groups", "default", {"step_size": "csa"}),
         ("GrouPS + rank weights + CSA", "groups", "default", {"weights": "rank", "step_size": "csa"}),
         ("GrouPS + rank weights + CSA + memory 0.3", "groups", "memory", {}),
+        ("GrouPS + rank weights + CSA + shrunk memory 0.3", "groups", "memory", {"memory_shrinkage": True}),
         ("PePPEr (default)", "pepper", "default", {}),
         ("PePPEr + rank weights + CSA + memory 0.3", "pepper", "memory", {}),
         CMAES,

@@ -9,6 +9,7 @@ import pytest
 from groupps import GrouPS
 from groupps.algorithms import vb
 from groupps.algorithms.groups import profile
+from groupps.features import gaussian_time_features
 
 D, H = 6, 20
 
@@ -81,6 +82,37 @@ def test_memory_resumes_exactly_from_a_checkpoint(tmp_path, method):
 def test_bad_memory_settings_are_refused():
     with pytest.raises(ValueError, match=r"memory must be None or a rate in \(0, 1\], got 0"):
         GrouPS(PHI, [[0, 1]], memory=0)
+    with pytest.raises(ValueError, match=r"memory_shrinkage needs a memory \(memory=c\)"):
+        GrouPS(PHI, [[0, 1]], memory_shrinkage=True)
+    with pytest.raises(ValueError, match="memory_shrinkage must be True or False, got 1"):
+        GrouPS(PHI, [[0, 1]], memory=0.3, memory_shrinkage=1)
+
+
+@pytest.mark.parametrize(("method", "shrunk_at_most"), [("GrouPS", 3.0), ("PePPEr", 100.0)])
+def test_under_random_selection_a_shrunk_memory_keeps_the_exploration_near_isotropic(method, shrunk_at_most):
+    """Returns that ignore the controllers, D = 60, 5 time features: the plain memory's factors feed on
+    their own samples and its covariance runs away from isotropic (largest eigenvalue over the
+    median 68 to 111 for GrouPS, 250 to 340 for PePPEr); the shrunk memory's does not (1.0 to 1.2,
+    and 21 to 50 for PePPEr, whose EM has no ARD)."""
+    from groupps.algorithms import optimizer_class
+
+    phi = gaussian_time_features(20, np.linspace(0, 21, 5), 3.0)
+
+    def anisotropy(shrink, seed):
+        rng = np.random.default_rng(seed)
+        opt = optimizer_class(method)(
+            phi, [list(range(30)), list(range(30, 60))], memory=0.3, weights="rank", step_size="csa",
+            memory_shrinkage=shrink, seed=seed,
+        )  # fmt: skip
+        for _ in range(40):
+            k = opt.ask()
+            opt.tell(k, rng.random(len(k)) + 1)
+        values = np.linalg.eigvalsh(opt.w @ opt.w.T + np.diag(1 / opt.tau[opt.grouping.group_of]))
+        return values[-1] / np.median(values)
+
+    for seed in range(2):
+        plain, shrunk = anisotropy(False, seed), anisotropy(True, seed)
+        assert plain > 50 and shrunk < shrunk_at_most and shrunk < 0.3 * plain, (plain, shrunk)
 
 
 def test_a_checkpoint_of_0_3_with_the_remembered_steps_resumes_with_their_sums():

@@ -119,3 +119,59 @@ def test_bad_sums_are_refused():
         vb.GFAData.from_moment(np.ones((6, 6)), 1.0, 0.0, GROUPS, P)
     with pytest.raises(ValueError, match="weighted_steps must be finite and > 0"):
         vb.GFAData.from_moment(np.eye(D), 0.0, 0.0, GROUPS, P)
+
+
+def test_the_oas_weight_of_small_cases_worked_by_hand():
+    from groupps.algorithms.memory import oas_weight
+
+    # S = diag(2, 0): mu = 1, a = mean(S^2) = 1, so (a + mu^2) / ((n + 1)(a - mu^2 / 2)) = 4 / (n + 1)
+    assert oas_weight(np.diag([2.0, 0.0]), 1) == 1.0
+    assert oas_weight(np.diag([2.0, 0.0]), 9) == pytest.approx(0.4)
+    assert oas_weight(3.0 * np.eye(4), 50) == 1.0  # already mu I
+
+
+def test_shrinking_helps_where_the_samples_are_few_and_vanishes_where_they_are_many():
+    """Draws of N(0, diag(v_g)) with two groups: with 30 samples in 60 dimensions the shrunk moment
+    is much nearer the truth than the sample moment; with 20000 samples in 6 it is left alone."""
+    rng = np.random.default_rng(0)
+    for d, n, better in ((60, 30, True), (6, 20000, False)):
+        grouping = as_grouping([list(range(d // 2)), list(range(d // 2, d))])
+        truth = np.repeat([0.5, 2.0], d // 2)
+        x = rng.standard_normal((n, d)) * np.sqrt(truth)
+        memory = StepMemory(1.0, x.T @ x, float(n), 0.0, float(n), float(n))  # n rollouts of weight 1
+        assert memory.effective_samples(1) == pytest.approx(n)
+        raw = np.linalg.norm(memory.moment / n - np.diag(truth))
+        shrunk = np.linalg.norm(memory.shrunk_moment(grouping, 1) / n - np.diag(truth))
+        if better:
+            assert shrunk < 0.5 * raw
+        else:
+            assert shrunk == pytest.approx(raw, rel=0.05)
+
+
+def test_the_effective_samples_of_equal_iterations_are_mu_eff_p_times_2_minus_c_over_c():
+    from groupps.weighting import rank_weights
+
+    rate, weights = 0.3, rank_weights(15)
+    memory = StepMemory.empty(rate, D)
+    k = np.random.default_rng(1).standard_normal((15, D, P))
+    for _ in range(80):
+        memory.remember(vb.GFAData.from_controllers(k, PHI, weights, as_grouping(GROUPS)))
+    mu_eff = weights.sum() ** 2 / np.sum(weights**2)
+    assert memory.effective_samples(P) == pytest.approx(mu_eff * P * (2 - rate) / rate, rel=1e-6)
+
+
+def test_the_counts_round_trip_are_absent_in_older_memories_and_crafted_ones_are_refused():
+    memory = StepMemory.empty(0.3, D)
+    k, weights = steps(5)
+    memory.remember(vb.GFAData.from_controllers(k, PHI, weights, GROUPS))
+    again = StepMemory.read(round_trip(memory), 0.3, D)
+    assert (again.rollout_weights, again.rollout_weight_squares) == (
+        memory.rollout_weights,
+        memory.rollout_weight_squares,
+    )
+    older = round_trip(memory)
+    del older.tree["rollout_weights"], older.tree["rollout_weight_squares"]
+    assert StepMemory.read(older, 0.3, D).rollout_weights == 0.0
+    crafted = StepMemory(0.3, memory.moment, memory.weighted_steps, 0.0, 1.0, 0.0)
+    with pytest.raises(ValueError, match=r"memory\.rollout_weights must both be >= 0, and > 0 together"):
+        StepMemory.read(round_trip(crafted), 0.3, D)

@@ -49,6 +49,10 @@ class LatentSearchConfig(Config):
         iteration and of earlier ones, an earlier iteration's weight decayed by (1 - c) per
         iteration (``docs/exploration.md``; the steps are remembered by their second moment,
         :mod:`groupps.algorithms.memory`); M still comes from this iteration's fit
+    memory_shrinkage : with a memory, fit W, tau and alpha to its moment shrunk towards each group's
+        mean variance by the OAS weight of the memory's effective number of samples
+        (:meth:`~groupps.algorithms.memory.StepMemory.shrunk_moment`), so that with more dimensions
+        than the remembered steps can pin down the factors do not fit sampling noise
     state_fit : with state features (``features`` given to :meth:`~LatentSearch.tell`):
         ``"controllers"`` fits the kept controllers in the mean metric of the features they saw
         (:meth:`~groupps.algorithms.vb.GFAData.from_controllers`), so that M stays between the
@@ -68,6 +72,7 @@ class LatentSearchConfig(Config):
     weights: WeightScheme = "returns"
     step_size: str = "none"
     memory: float | None = None
+    memory_shrinkage: bool = False
     state_fit: str = "controllers"
 
     def __post_init__(self) -> None:
@@ -85,6 +90,10 @@ class LatentSearchConfig(Config):
             isinstance(self.memory, int | float) and np.isfinite(self.memory) and 0 < self.memory <= 1
         ):
             raise ValueError(f"memory must be None or a rate in (0, 1], got {self.memory!r}")
+        if not isinstance(self.memory_shrinkage, bool):
+            raise ValueError(f"memory_shrinkage must be True or False, got {self.memory_shrinkage!r}")
+        if self.memory_shrinkage and self.memory is None:
+            raise ValueError("memory_shrinkage needs a memory (memory=c)")
 
 
 class LatentSearch(Optimizer):
@@ -206,7 +215,10 @@ class LatentSearch(Optimizer):
         rollouts around this iteration's fitted mean) remembered with the earlier iterations' at
         the memory's rate; the memory counts as one iteration's steps."""
         memory.remember(steps)
-        return self._fit_pinned(memory.as_data(steps.weighted_steps, self.grouping, self.n_features))
+        data = memory.as_data(
+            steps.weighted_steps, self.grouping, self.n_features, self.config.memory_shrinkage
+        )
+        return self._fit_pinned(data)
 
     def state(self) -> dict[str, Any]:
         """The base state with M, W, tau, alpha, K, the step size's state and the memory (not the

@@ -6,6 +6,12 @@ rollouts' weights (:meth:`~groupps.algorithms.vb.GFAData.from_moment`): the weig
 of the steps (D, D), the weighted step count and the weighted sum of log(2 pi s). Decaying every
 remembered rollout's weight by (1 - c) therefore decays the sums by (1 - c), and the memory holds
 the sums instead of the steps: D x D numbers, whatever the number of iterations it remembers.
+
+With more dimensions than the remembered steps can pin down, the moment's top eigenvalues are
+inflated by sampling noise, and the factors fit that noise. :meth:`StepMemory.as_data` can shrink
+the moment towards each group's mean variance by the OAS weight (:func:`oas_weight`) of the
+memory's effective number of samples, which the memory counts from decayed sums of the rollouts'
+weights and of their squares.
 """
 
 from __future__ import annotations
@@ -23,6 +29,18 @@ from groupps.state import StateReader
 Array = NDArray[np.float64]
 
 
+def oas_weight(covariance: Array, samples: float) -> float:
+    """The oracle approximating shrinkage weight (Chen, Wiesel, Eldar & Hero, IEEE TSP 2010, in the
+    form scikit-learn's ``oas`` computes) of a sample covariance (D, D) from ``samples`` effective
+    samples towards ``mu I``, ``mu = tr / D``: ``min(1, (a + mu^2) / ((n + 1) (a - mu^2 / D)))`` with
+    ``a`` the mean of the squared entries; 1 for a covariance that is already ``mu I``."""
+    d = covariance.shape[0]
+    mu = np.trace(covariance) / d
+    alpha = np.mean(covariance**2)
+    den = (samples + 1) * (alpha - mu**2 / d)
+    return 1.0 if den <= 0 else float(min((alpha + mu**2) / den, 1.0))
+
+
 @dataclass
 class StepMemory:
     """Exponentially forgotten sums over the remembered steps.
@@ -33,12 +51,17 @@ class StepMemory:
     moment : (D, D) sum of omega_h / s_ht a_ht a_ht^T (:meth:`~groupps.algorithms.vb.GFAData.step_moment`)
     weighted_steps : sum of omega_h over the steps
     log_2pi_s : sum of omega_h log(2 pi s_ht) over the steps
+    rollout_weights, rollout_weight_squares : the remembered rollouts' sum of omega_h and of
+        omega_h^2, each rollout's decayed by (1 - c) and (1 - c)^2 per iteration, for
+        :meth:`effective_samples`
     """
 
     rate: float
     moment: Array
     weighted_steps: float = 0.0
     log_2pi_s: float = 0.0
+    rollout_weights: float = 0.0
+    rollout_weight_squares: float = 0.0
 
     @classmethod
     def empty(cls, rate: float, action_dim: int) -> StepMemory:
@@ -51,17 +74,48 @@ class StepMemory:
         self.moment = decay * self.moment + rate * steps.step_moment()
         self.weighted_steps = decay * self.weighted_steps + rate * steps.weighted_steps
         self.log_2pi_s = decay * self.log_2pi_s + rate * steps.log_2pi_s
+        self.rollout_weights = decay * self.rollout_weights + rate * float(steps.weights.sum())
+        self.rollout_weight_squares = decay**2 * self.rollout_weight_squares + rate**2 * float(
+            np.sum(steps.weights**2)
+        )
 
-    def as_data(self, weighted_steps: float, grouping: Grouping, n_features: int) -> vb.GFAData:
+    def effective_samples(self, n_features: int) -> float:
+        """The remembered rollouts' effective number, ``(sum w)^2 / sum w^2`` over their decayed
+        weights, times ``n_features``: a rollout's p features give p draws of a D-vector (with
+        equal iterations of mu_eff rollouts, mu_eff p (2 - c) / c)."""
+        return n_features * self.rollout_weights**2 / self.rollout_weight_squares
+
+    def shrunk_moment(self, grouping: Grouping, n_features: int) -> Array:
+        """The moment shrunk towards each group's mean variance, ``(1 - lambda) S + lambda T`` with
+        :func:`oas_weight` of the per-step covariance and :meth:`effective_samples`, shape (D, D)."""
+        covariance = self.moment / self.weighted_steps
+        weight = oas_weight(covariance, self.effective_samples(n_features))
+        variances = np.diag(covariance)
+        target = np.zeros_like(variances)
+        for group in grouping.groups:
+            target[list(group)] = variances[list(group)].mean()
+        return (1 - weight) * self.moment + weight * self.weighted_steps * np.diag(target)
+
+    def as_data(
+        self, weighted_steps: float, grouping: Grouping, n_features: int, shrink: bool = False
+    ) -> vb.GFAData:
         """The memory as the data of a fit with M at 0, rescaled to ``weighted_steps`` (one
-        iteration's count), so that the priors weigh as much as in a fit to one iteration."""
+        iteration's count), so that the priors weigh as much as in a fit to one iteration; with
+        ``shrink``, of the :meth:`shrunk_moment`."""
         scale = weighted_steps / self.weighted_steps
+        moment = self.shrunk_moment(grouping, n_features) if shrink else self.moment
         return vb.GFAData.from_moment(
-            scale * self.moment, weighted_steps, scale * self.log_2pi_s, grouping, n_features
+            scale * moment, weighted_steps, scale * self.log_2pi_s, grouping, n_features
         )
 
     def state(self) -> dict[str, Any]:
-        return {"moment": self.moment, "weighted_steps": self.weighted_steps, "log_2pi_s": self.log_2pi_s}
+        return {
+            "moment": self.moment,
+            "weighted_steps": self.weighted_steps,
+            "log_2pi_s": self.log_2pi_s,
+            "rollout_weights": self.rollout_weights,
+            "rollout_weight_squares": self.rollout_weight_squares,
+        }
 
     @classmethod
     def read(cls, state: StateReader, rate: float, action_dim: int) -> StepMemory:
@@ -75,4 +129,12 @@ class StepMemory:
         if weighted_steps < 0 or (weighted_steps == 0 and np.any(moment)):
             problem = f"must be > 0 (or 0 with a zero moment), got {weighted_steps}"
             raise state.error("weighted_steps", problem)
-        return cls(rate, moment, weighted_steps, state.number("log_2pi_s"))
+        # absent in the memories of earlier versions: the count then starts again from 0
+        sums = [
+            state.number(name) if name in state.tree else 0.0
+            for name in ("rollout_weights", "rollout_weight_squares")
+        ]
+        if min(sums) < 0 or (sums[0] > 0) != (sums[1] > 0):
+            problem = f"must both be >= 0, and > 0 together, got {sums[0]} and {sums[1]}"
+            raise state.error("rollout_weights", problem)
+        return cls(rate, moment, weighted_steps, state.number("log_2pi_s"), *sums)
