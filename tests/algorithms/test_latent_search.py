@@ -50,8 +50,9 @@ def test_accumulated_steps_of_a_fixed_gaussian_converge_to_its_covariance(state_
     assert remembered < 0.6 * one_batch
 
 
+@pytest.mark.parametrize("shrink", [False, True])
 @pytest.mark.parametrize("method", ["groups", "pepper"])
-def test_memory_resumes_exactly_from_a_checkpoint(tmp_path, method):
+def test_memory_resumes_exactly_from_a_checkpoint(tmp_path, method, shrink):
     from groupps import BimanualReaching
     from groupps.algorithms.pepper import PePPEr
 
@@ -60,9 +61,12 @@ def test_memory_resumes_exactly_from_a_checkpoint(tmp_path, method):
     def build():
         if method == "pepper":  # the same lever for PePPEr, so that comparisons stay fair
             return PePPEr(
-                task.features, task.groupings["one"], weights="rank", step_size="csa", memory=0.3, seed=1
-            )
-        return GrouPS(task.features, task.groupings["four"], profile("memory"), seed=1)
+                task.features, task.groupings["one"], weights="rank", step_size="csa", memory=0.3,
+                memory_shrinkage=shrink, seed=1,
+            )  # fmt: skip
+        return GrouPS(
+            task.features, task.groupings["four"], profile("memory"), memory_shrinkage=shrink, seed=1
+        )
 
     straight, stopped = build(), build()
     for opt, n in ((straight, 6), (stopped, 3)):
