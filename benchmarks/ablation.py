@@ -1,4 +1,5 @@
-"""GrouPS's options side by side with its default and CMA-ES, on three tasks (run on demand).
+"""GrouPS's options side by side with its classic profile (the default up to 0.3.0) and CMA-ES, on
+three tasks (run on demand).
 
 Two studies, each ten seeds, 100 iterations, 30 rollouts (best 15) on the Fig. 4 task (``bimanual``,
 four groups), ``bimanual-25`` (four groups) and ``synergy-30`` (the true grouping), or on the tasks
@@ -9,14 +10,15 @@ each run is built by :class:`groupps.experiments.runner.RunSpec`, so its numbers
 - ``factor-model``: the rotation step, K grown from 1 (``max_latent_dim``) and the log-linear ARD of
   Eq. 11 (``ard_rank``);
 - ``exploration``: rank weights (``weights="rank"``), cumulative step-size adaptation
-  (``step_size="csa"``), both, and both with a memory of the exploration (``memory=0.3``, the
-  ``memory`` profile), the memory shrunk (``memory_shrinkage=True``); PePPEr with its default and
-  with the same levers (its ``memory`` profile);
+  (``step_size="csa"``), both (the ``adaptive`` profile), and both with a memory of the exploration
+  (``memory=0.3``, the ``memory`` profile), the memory shrunk (``memory_shrinkage=True``, the
+  ``default`` profile); PePPEr with its classic, ``memory`` and ``default`` profiles (the same
+  levers);
 - ``latent-dim``: the ``memory`` profile with K = 1, 2, 6 (the profile's) and 12 factors, and with
   6 and the rotation step, which lets the ARD prune factors.
 
 Writes one row per run to ``benchmarks/results/ablation-<study>.csv``, the summary table (mean ±
-std over seeds, Welch's p against GrouPS's default) to ``ablation-<study>.md`` and the final values
+std over seeds, Welch's p against GrouPS's classic profile) to ``ablation-<study>.md`` and the final values
 alone, one column per task (the README's table), to ``ablation-<study>-final.md``; ``--tables``
 writes the two tables from the CSV file without running anything:
 
@@ -66,11 +68,11 @@ DEFAULT_TASKS = ("bimanual", "bimanual-25", "synergy-30")
 """The tasks a study runs unless ``--tasks`` names others (whose results go to files of their own)."""
 Method = tuple[str, str, str, dict[str, object]]
 """(label, algorithm, profile, keyword overrides of the profile)."""
-DEFAULT: Method = ("GrouPS (default)", "groups", "default", {})
+CLASSIC: Method = ("GrouPS (classic)", "groups", "classic", {})
 CMAES: Method = ("CMA-ES", "cmaes", "default", {})
 STUDIES: dict[str, tuple[Method, ...]] = {
     "factor-model": (
-        DEFAULT,
+        CLASSIC,
         ("GrouPS + rotation", "groups", "rotation", {}),
         (
             "GrouPS + rotation, K grown from 1 (at most 12)",
@@ -82,24 +84,25 @@ STUDIES: dict[str, tuple[Method, ...]] = {
         CMAES,
     ),
     "exploration": (
-        DEFAULT,
-        ("GrouPS + rank weights", "groups", "default", {"weights": "rank"}),
-        ("GrouPS + step-size control (CSA)", "groups", "default", {"step_size": "csa"}),
-        ("GrouPS + rank weights + CSA", "groups", "default", {"weights": "rank", "step_size": "csa"}),
+        CLASSIC,
+        ("GrouPS + rank weights", "groups", "classic", {"weights": "rank"}),
+        ("GrouPS + step-size control (CSA)", "groups", "classic", {"step_size": "csa"}),
+        ("GrouPS + rank weights + CSA", "groups", "adaptive", {}),
         ("GrouPS + rank weights + CSA + memory 0.3", "groups", "memory", {}),
-        ("GrouPS + rank weights + CSA + shrunk memory 0.3", "groups", "memory", {"memory_shrinkage": True}),
-        ("PePPEr (default)", "pepper", "default", {}),
+        ("GrouPS default: rank weights + CSA + shrunk memory 0.3", "groups", "default", {}),
+        ("PePPEr (classic)", "pepper", "classic", {}),
         ("PePPEr + rank weights + CSA + memory 0.3", "pepper", "memory", {}),
+        ("PePPEr default: rank weights + CSA + shrunk memory 0.3", "pepper", "default", {}),
         CMAES,
     ),
     "latent-dim": (
-        DEFAULT,
+        CLASSIC,
         *((f"GrouPS memory, K = {k}", "groups", "memory", {"latent_dim": k}) for k in (1, 2, 6, 12)),
         ("GrouPS memory, K = 6 with the rotation step", "groups", "memory", {"rotation": True}),
         CMAES,
     ),
 }
-REFERENCE = "GrouPS (default)"
+REFERENCE = "GrouPS (classic)"
 
 
 def warm_up() -> None:
@@ -183,7 +186,7 @@ def one_run(job: tuple[str, str, str, str, str, dict[str, object], int, int]) ->
 def table(rows: list[dict[str, object]], methods: tuple[Method, ...], iterations: int = 100) -> str:
     """The markdown summary of the per-run rows."""
     lines = [
-        f"| task | method | iter 25 | iter 50 | iter {iterations} | p vs GrouPS (default) "
+        f"| task | method | iter 25 | iter 50 | iter {iterations} | p vs GrouPS (classic) "
         "| sweeps per update | final K | effective K | final sigma | angle (deg) | activity match "
         "| ms per tell |",
         "|---|---|---|---|---|---|---|---|---|---|---|---|---|",
@@ -222,7 +225,7 @@ def table(rows: list[dict[str, object]], methods: tuple[Method, ...], iterations
 
 def final_table(rows: list[dict[str, object]], methods: tuple[Method, ...]) -> str:
     """The final values alone: one row per method, one column per task (mean ± std over seeds,
-    Welch's p against GrouPS's default), the best mean of each column in bold."""
+    Welch's p against GrouPS's classic profile), the best mean of each column in bold."""
     tasks = [t for t, _ in TASKS if any(r["task"] == t for r in rows)]
     finals = {
         (task, label): [float(r["final"]) for r in rows if r["task"] == task and r["method"] == label]  # type: ignore[arg-type]

@@ -55,9 +55,10 @@ class _HelpWithDefaults(argparse.ArgumentDefaultsHelpFormatter):
 
 
 PROFILE_HELP = (
-    "hyperparameter profile: default or paper for every algorithm (groups also has rotation, adaptive "
-    "and memory; pepper adaptive and memory), or one per algorithm, such as groups=memory (the others "
-    "default) or paper,groups=rotation; 'groupps list algorithms' shows each profile's settings"
+    "hyperparameter profile: default or paper for every algorithm (groups also has classic, rotation, "
+    "adaptive and memory; pepper classic, adaptive and memory), or one per algorithm, such as "
+    "groups=classic (the others default) or paper,groups=rotation; 'groupps list algorithms' shows "
+    "each profile's settings"
 )
 """Written out, not built from the registry, which would import the algorithms at every start (a
 test checks that it names every profile)."""

@@ -27,10 +27,11 @@ def covariance_error(memory, seed, iterations=40, state_features=False):
     """Relative Frobenius error of W W^T + diag(1/tau) after telling draws of a fixed Gaussian
     (with ``state_features``, every rollout's features are told: three steps of the one feature)."""
     rng = np.random.default_rng(seed)
-    # a weak prior on tau: the pooled steps count as one batch, so the prior weighs as much as ever
+    # a weak prior on tau: the pooled steps count as one batch, so the prior weighs as much as ever;
+    # the classic profile's weights by return and fixed scale, so that equal returns weigh the same
     opt = GrouPS(
-        PHI, [list(range(D))], latent_dim=2, population_size=H, keep=H, memory=memory, seed=seed,
-        a_tau=1e-3, b_tau=1e-3,
+        PHI, [list(range(D))], profile("classic"), latent_dim=2, population_size=H, keep=H, memory=memory,
+        seed=seed, a_tau=1e-3, b_tau=1e-3,
     )  # fmt: skip
     chol = np.linalg.cholesky(TRUE_COV)
     for _ in range(iterations):
@@ -86,10 +87,22 @@ def test_memory_resumes_exactly_from_a_checkpoint(tmp_path, method, shrink):
 def test_bad_memory_settings_are_refused():
     with pytest.raises(ValueError, match=r"memory must be None or a rate in \(0, 1\], got 0"):
         GrouPS(PHI, [[0, 1]], memory=0)
-    with pytest.raises(ValueError, match=r"memory_shrinkage needs a memory \(memory=c\)"):
-        GrouPS(PHI, [[0, 1]], memory_shrinkage=True)
     with pytest.raises(ValueError, match="memory_shrinkage must be True or False, got 1"):
         GrouPS(PHI, [[0, 1]], memory=0.3, memory_shrinkage=1)
+
+
+def test_shrinkage_without_a_memory_changes_nothing():
+    """The default shrinks its memory; a user who turns the memory off need not turn that off too."""
+    slope = np.random.default_rng(3).standard_normal((2, 4))
+    means = []
+    for shrink in (True, False):
+        opt = GrouPS(gaussian_time_features(10, np.linspace(0, 11, 4), 3.0), [[0, 1]], memory=None,
+                     memory_shrinkage=shrink, seed=0)  # fmt: skip
+        for _ in range(5):
+            k = opt.ask()
+            opt.tell(k, np.exp(np.einsum("dp,hdp->h", slope, k)))
+        means.append(opt.mean)
+    np.testing.assert_array_equal(*means)
 
 
 @pytest.mark.parametrize(("method", "shrunk_at_most"), [("GrouPS", 3.0), ("PePPEr", 100.0)])
@@ -168,6 +181,7 @@ def fitted_mean(state_fit, seed):
     opt = GrouPS(
         np.ones((STEPS, 3)),
         [[0, 1, 2]],
+        profile("classic"),  # weights by return, so that the equal returns weigh the same
         latent_dim=2,
         population_size=ROLLOUTS,
         keep=ROLLOUTS,

@@ -18,8 +18,10 @@ def test_pepper_has_one_group_and_em_raises_the_likelihood_of_its_fit():
 def test_pepper_has_the_exploration_profiles_of_groups_with_the_same_levers():
     from groupps.algorithms import groups, pepper
 
-    for name in ("adaptive", "memory"):
+    classic = pepper.PROFILES["classic"]
+    for name in ("default", "classic", "adaptive", "memory"):
         ours, theirs = pepper.PROFILES[name], groups.PROFILES[name]
-        levers = ("weights", "step_size", "memory", "weight_total", "keep", "latent_dim")
+        levers = ("weights", "step_size", "memory", "memory_shrinkage", "weight_total", "keep", "latent_dim")
         assert [getattr(ours, lever) for lever in levers] == [getattr(theirs, lever) for lever in levers]
-        assert ours.replace(weights="returns", step_size="none", memory=None) == pepper.PROFILES["default"]
+        plain = ours.replace(weights="returns", step_size="none", memory=None, memory_shrinkage=False)
+        assert plain == classic

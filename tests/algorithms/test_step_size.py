@@ -1,10 +1,11 @@
 """Exploration that learns: rank weights and cumulative step-size adaptation, on cases with known
-answers, and the paper's and the default profile unchanged."""
+answers, and the paper's and the classic (until 0.3.0 the default) profiles unchanged."""
 
 import numpy as np
 import pytest
 
 from groupps import BimanualReaching, GrouPS
+from groupps.algorithms import pepper
 from groupps.algorithms.groups import profile
 from groupps.algorithms.pepper import PePPEr
 from groupps.algorithms.step_size import CumulativeStepSize, effective_sample_size, whiten
@@ -49,7 +50,17 @@ def test_csa_keeps_sigma_under_random_selection():
 
 
 def _run(returns_of, iterations=25, **kwargs):
-    opt = GrouPS(PHI, [[0, 1], [2]], latent_dim=2, seed=0, initial_variance=0.1, step_size="csa", **kwargs)
+    """The classic profile with CSA (and ``kwargs``), so that step-size control acts alone."""
+    opt = GrouPS(
+        PHI,
+        [[0, 1], [2]],
+        profile("classic"),
+        latent_dim=2,
+        seed=0,
+        initial_variance=0.1,
+        step_size="csa",
+        **kwargs,
+    )
     sigmas = [opt.sigma]
     for _ in range(iterations):
         k = opt.ask()
@@ -92,16 +103,23 @@ def test_csa_checkpoint_resumes_exactly(tmp_path):
 
 
 @pytest.mark.parametrize(
-    ("name", "expected_sum", "expected_distance"),
-    [("default", -6.188368012221909, 97.91446708167383), ("paper", -1.3384656107941995, 188.68229886923208)],
+    ("method", "name", "grouping", "expected_sum", "expected_distance"),
+    [
+        (GrouPS, "classic", "four", -6.188368012221909, 97.91446708167383),
+        (GrouPS, "paper", "four", -1.3384656107941995, 188.68229886923208),
+        (PePPEr, "classic", "one", -3.793165666889193, 98.65424330523068),
+        (PePPEr, "paper", "one", 9.341895036896588, 191.08313153470178),
+    ],
 )
-def test_the_paper_and_default_profiles_give_the_numbers_they_gave_before(
-    name, expected_sum, expected_distance
+def test_the_paper_and_classic_profiles_give_the_numbers_they_gave_before(
+    method, name, grouping, expected_sum, expected_distance
 ):
     """Five updates on the Fig. 4 task, seed 7: the values the code gave before rank weights and step
-    sizes existed (computed with the commit before them, cf5e2d6), to the last bit."""
+    sizes existed (GrouPS's computed with the commit before them, cf5e2d6; PePPEr's with 0.3.0, when
+    ``classic`` was ``default``), to the last bit."""
     task = BimanualReaching()
-    opt = GrouPS(task.features, task.groupings["four"], profile(name), seed=7)
+    profiles = {GrouPS: profile, PePPEr: pepper.PROFILES.__getitem__}[method]
+    opt = method(task.features, task.groupings[grouping], profiles(name), seed=7)
     for _ in range(5):
         k = opt.ask()
         opt.tell(k, task.returns(k))
@@ -129,8 +147,8 @@ def test_pepper_takes_the_same_levers():
     assert opt.weights == "rank" and opt.sigma > 2.0
 
 
-def test_the_adaptive_profile_is_the_default_with_both_levers():
-    adaptive, default = profile("adaptive"), profile("default")
-    assert adaptive == default.replace(weights="rank", step_size="csa")
+def test_the_adaptive_profile_is_the_classic_one_with_both_levers():
+    adaptive, classic = profile("adaptive"), profile("classic")
+    assert adaptive == classic.replace(weights="rank", step_size="csa")
     opt = GrouPS(PHI, [[0, 1], [2]], adaptive, seed=0)
     assert opt.weights == "rank" and opt.step_size is not None

@@ -24,7 +24,7 @@ USES_GROUPS = True
 @dataclass(frozen=True, kw_only=True)
 class GrouPSConfig(LatentSearchConfig):
     """GrouPS's settings: the latent search's (:class:`~groupps.algorithms.latent_search.LatentSearchConfig`)
-    and the Variational Bayes fit's. The defaults are the ``default`` profile (``docs/fig4.md``).
+    and the Variational Bayes fit's. The defaults are the ``default`` profile (``docs/exploration.md``).
 
     Attributes
     ----------
@@ -76,8 +76,9 @@ class GrouPSConfig(LatentSearchConfig):
 
 
 _DEFAULT = GrouPSConfig()
+_CLASSIC = _DEFAULT.replace(weights="returns", step_size="none", memory=None, memory_shrinkage=False)
 PROFILES: dict[str, GrouPSConfig] = {
-    "paper": GrouPSConfig(
+    "paper": _CLASSIC.replace(
         initial_variance=10**1.5,
         a_tau=vb.PAPER_PRIORS["a_tau"],
         b_tau=vb.PAPER_PRIORS["b_tau"],
@@ -89,14 +90,18 @@ PROFILES: dict[str, GrouPSConfig] = {
         weight_total="one",
     ),
     "default": _DEFAULT,
-    "rotation": _DEFAULT.replace(rotation=True),
-    "adaptive": _DEFAULT.replace(weights="rank", step_size="csa"),
-    "memory": _DEFAULT.replace(weights="rank", step_size="csa", memory=0.3),
+    "classic": _CLASSIC,
+    "rotation": _CLASSIC.replace(rotation=True),
+    "adaptive": _CLASSIC.replace(weights="rank", step_size="csa"),
+    "memory": _DEFAULT.replace(memory_shrinkage=False),
 }
-"""The settings by profile: ``paper`` as published; ``default`` as chosen here (see
-``docs/fig4.md``); ``rotation``, the default with the rotation step in every VB sweep;
-``adaptive``, the default with rank weights and cumulative step-size adaptation; ``memory``,
-``adaptive`` with a memory of the exploration at rate 0.3 (``docs/exploration.md``)."""
+"""The settings by profile: ``paper`` as published; ``default``: rank weights, cumulative step-size
+adaptation and a memory of the exploration at rate 0.3, shrunk by its effective sample count
+(``docs/exploration.md``); ``classic``, the default up to version 0.3: the paper's search (returns
+as weights, no step-size control, no memory) with the priors, variance and weights chosen here
+(``docs/fig4.md``); ``rotation``, ``classic`` with the rotation step in every VB sweep;
+``adaptive``, ``classic`` with rank weights and step-size adaptation; ``memory``, the default
+without the shrinkage."""
 
 
 def profile(name: str) -> GrouPSConfig:

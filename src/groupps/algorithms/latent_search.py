@@ -37,14 +37,14 @@ class LatentSearchConfig(Config):
     inner_iterations : sweeps (VB) or iterations (EM) per update
     weight_total : ``"one"``: weights of the kept rollouts sum to 1 (paper Eq. 27);
         ``"kept"``: each kept rollout counts as a full observation
-    weights : ``"returns"``: kept rollouts weighted by their returns (the paper's); ``"rank"``:
-        CMA-ES's weights by rank (:func:`~groupps.weighting.rank_weights`), invariant to any
-        monotone transform of the returns
-    step_size : ``"none"``; or ``"csa"``: a global scale sigma on W Z + E, adapted by cumulative
+    weights : ``"rank"``: CMA-ES's weights by rank (:func:`~groupps.weighting.rank_weights`),
+        invariant to any monotone transform of the returns; ``"returns"``: kept rollouts weighted
+        by their returns (the paper's)
+    step_size : ``"csa"``: a global scale sigma on W Z + E, adapted by cumulative
         step-size adaptation on the path of mean shifts (:mod:`groupps.algorithms.step_size`). The
         fit then sees the rollouts at unit scale, ``M + (K - M) / sigma``, and the mean moves by
-        sigma times the fitted shift
-    memory : None, or the rate c in (0, 1] of a memory of the exploration: W and tau (and alpha)
+        sigma times the fitted shift; or ``"none"`` (the paper's)
+    memory : None (the paper's), or the rate c in (0, 1] of a memory of the exploration: W and tau (and alpha)
         are then fitted, with M pinned at 0, to the kept rollouts' steps around the fitted M of this
         iteration and of earlier ones, an earlier iteration's weight decayed by (1 - c) per
         iteration (``docs/exploration.md``; the steps are remembered by their second moment,
@@ -52,7 +52,8 @@ class LatentSearchConfig(Config):
     memory_shrinkage : with a memory, fit W, tau and alpha to its moment shrunk towards each group's
         mean variance by the OAS weight of the memory's effective number of samples
         (:meth:`~groupps.algorithms.memory.StepMemory.shrunk_moment`), so that with more dimensions
-        than the remembered steps can pin down the factors do not fit sampling noise
+        than the remembered steps can pin down the factors do not fit sampling noise; without a
+        memory it has nothing to shrink and changes nothing
     state_fit : with state features (``features`` given to :meth:`~LatentSearch.tell`):
         ``"controllers"`` fits the kept controllers in the mean metric of the features they saw
         (:meth:`~groupps.algorithms.vb.GFAData.from_controllers`), so that M stays between the
@@ -69,10 +70,10 @@ class LatentSearchConfig(Config):
     resize: float = 1.0
     inner_iterations: int = 20
     weight_total: WeightTotal = "kept"
-    weights: WeightScheme = "returns"
-    step_size: str = "none"
-    memory: float | None = None
-    memory_shrinkage: bool = False
+    weights: WeightScheme = "rank"
+    step_size: str = "csa"
+    memory: float | None = 0.3
+    memory_shrinkage: bool = True
     state_fit: str = "controllers"
 
     def __post_init__(self) -> None:
@@ -92,8 +93,6 @@ class LatentSearchConfig(Config):
             raise ValueError(f"memory must be None or a rate in (0, 1], got {self.memory!r}")
         if not isinstance(self.memory_shrinkage, bool):
             raise ValueError(f"memory_shrinkage must be True or False, got {self.memory_shrinkage!r}")
-        if self.memory_shrinkage and self.memory is None:
-            raise ValueError("memory_shrinkage needs a memory (memory=c)")
 
 
 class LatentSearch(Optimizer):

@@ -24,22 +24,24 @@ class PePPErConfig(LatentSearchConfig):
     """PePPEr's settings: the latent search's
     (:class:`~groupps.algorithms.latent_search.LatentSearchConfig`, so that the exploration levers
     compare fairly with GrouPS's), ``inner_iterations`` being EM iterations per update. The
-    defaults are the ``default`` profile (``docs/fig4.md``)."""
+    defaults are the ``default`` profile (``docs/exploration.md``)."""
 
     initial_variance: float = 0.7
 
 
 _DEFAULT = PePPErConfig()
+_CLASSIC = _DEFAULT.replace(weights="returns", step_size="none", memory=None, memory_shrinkage=False)
 PROFILES: dict[str, PePPErConfig] = {
-    "paper": PePPErConfig(initial_variance=10**1.5, resize=np.sqrt(1.09)),
+    "paper": _CLASSIC.replace(initial_variance=10**1.5, resize=np.sqrt(1.09)),
     "default": _DEFAULT,
-    "adaptive": _DEFAULT.replace(weights="rank", step_size="csa"),
-    "memory": _DEFAULT.replace(weights="rank", step_size="csa", memory=0.3),
+    "classic": _CLASSIC,
+    "adaptive": _CLASSIC.replace(weights="rank", step_size="csa"),
+    "memory": _DEFAULT.replace(memory_shrinkage=False),
 }
 """``paper``: resize sqrt(1.09), 20 EM iterations, 6 latent dimensions, initial variance 10^1.5;
-``adaptive`` and ``memory``: the default with GrouPS's exploration levers of the profiles of those
-names (rank weights and step-size control; and a memory at rate 0.3), so that PePPEr and GrouPS
-compare with the same exploration (``docs/exploration.md``)."""
+``default``, ``classic``, ``adaptive`` and ``memory``: GrouPS's exploration levers of the profiles
+of those names (:data:`groupps.algorithms.groups.PROFILES`) with PePPEr's initial variance, so
+that PePPEr and GrouPS compare with the same exploration (``docs/exploration.md``)."""
 
 
 MIN_NOISE_VARIANCE = 1e-100
