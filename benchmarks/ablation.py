@@ -14,8 +14,8 @@ each run is built by :class:`groupps.experiments.runner.RunSpec`, so its numbers
   (``memory=0.3``, the ``memory`` profile), the memory shrunk (``memory_shrinkage=True``, the
   ``default`` profile); PePPEr with its classic, ``memory`` and ``default`` profiles (the same
   levers);
-- ``latent-dim``: the ``memory`` profile with K = 1, 2, 6 (the profile's) and 12 factors, and with
-  6 and the rotation step, which lets the ARD prune factors.
+- ``latent-dim``: the ``memory`` and the ``default`` profile with K = 1, 2, 6 (the profiles') and 12
+  factors, and ``memory`` with 6 and the rotation step, which lets the ARD prune factors.
 
 Writes one row per run to ``benchmarks/results/ablation-<study>.csv``, the summary table (mean ±
 std over seeds, Welch's p against GrouPS's classic profile) to ``ablation-<study>.md`` and the final values
@@ -99,6 +99,7 @@ STUDIES: dict[str, tuple[Method, ...]] = {
         CLASSIC,
         *((f"GrouPS memory, K = {k}", "groups", "memory", {"latent_dim": k}) for k in (1, 2, 6, 12)),
         ("GrouPS memory, K = 6 with the rotation step", "groups", "memory", {"rotation": True}),
+        *((f"GrouPS default, K = {k}", "groups", "default", {"latent_dim": k}) for k in (1, 2, 6, 12)),
         CMAES,
     ),
 }

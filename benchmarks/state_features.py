@@ -35,18 +35,18 @@ SCALED = {"horizon": 200, "normalise": False}
 NORMALISED = {"horizon": 200, "normalise": True}
 CONTROLLERS = {"state_fit": "controllers"}
 METHODS: dict[str, tuple[str, str, dict[str, object], dict[str, object]]] = {
-    "GrouPS, fit to the actions (0.2)": ("groups", "default", {"state_fit": "actions"}, SCALED),
+    "GrouPS, fit to the actions (0.2)": ("groups", "classic", {"state_fit": "actions"}, SCALED),
     "GrouPS, fit to the actions, prior variance 1": (
         "groups",
-        "default",
+        "classic",
         {"state_fit": "actions", "prior_variance": 1.0},
         SCALED,
     ),
-    "GrouPS, fit in controller space": ("groups", "default", CONTROLLERS, SCALED),
+    "GrouPS, fit in controller space": ("groups", "classic", CONTROLLERS, SCALED),
     "GrouPS adaptive, controller space": ("groups", "adaptive", CONTROLLERS, SCALED),
     "CMA-ES": ("cmaes", "default", {}, SCALED),
     "PoWER": ("power", "default", {}, SCALED),
-    "GrouPS, controller space, normalised observations": ("groups", "default", CONTROLLERS, NORMALISED),
+    "GrouPS, controller space, normalised observations": ("groups", "classic", CONTROLLERS, NORMALISED),
     "GrouPS adaptive, controller space, normalised": ("groups", "adaptive", CONTROLLERS, NORMALISED),
     "CMA-ES, normalised observations": ("cmaes", "default", {}, NORMALISED),
     "PoWER, normalised observations": ("power", "default", {}, NORMALISED),

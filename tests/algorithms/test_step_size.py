@@ -147,6 +147,13 @@ def test_pepper_takes_the_same_levers():
     assert opt.weights == "rank" and opt.sigma > 2.0
 
 
+def test_the_default_is_the_classic_profile_with_every_lever_and_memory_the_default_without_shrinkage():
+    default, classic, memory = profile("default"), profile("classic"), profile("memory")
+    assert default == classic.replace(weights="rank", step_size="csa", memory=0.3, memory_shrinkage=True)
+    assert memory == default.replace(memory_shrinkage=False)
+    assert GrouPS(PHI, [[0, 1], [2]], seed=0).config == default  # the keyword defaults are the profile
+
+
 def test_the_adaptive_profile_is_the_classic_one_with_both_levers():
     adaptive, classic = profile("adaptive"), profile("classic")
     assert adaptive == classic.replace(weights="rank", step_size="csa")
