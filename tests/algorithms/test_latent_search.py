@@ -236,3 +236,25 @@ def test_per_rollout_features_that_are_all_the_same_give_the_shared_fit():
 def test_unknown_state_fit_is_refused():
     with pytest.raises(ValueError, match="state_fit must be 'controllers' or 'actions'"):
         GrouPS(np.ones((STEPS, 3)), [[0, 1, 2]], state_fit="states")
+
+
+@pytest.mark.parametrize("per_rollout", [False, True])
+def test_other_controllers_on_the_same_virtual_steps_are_the_data_from_controllers_builds(per_rollout):
+    """The memory's steps reuse the update's virtual steps: bit for bit what from_controllers gives."""
+    k, phi = planted(0)
+    features = phi if per_rollout else phi[0]
+    weights = np.random.default_rng(1).uniform(0.5, 1.0, ROLLOUTS)
+    data = vb.GFAData.from_controllers(k, features, weights, [[0, 1], [2]])
+    steps = k - k.mean(axis=0)
+    reused, built = (
+        data.with_controllers(steps),
+        vb.GFAData.from_controllers(steps, features, weights, [[0, 1], [2]]),
+    )
+    for name in ("actions", "flat_actions", "features", "step_weight", "feature_gram", "virtual_steps"):
+        np.testing.assert_array_equal(getattr(reused, name), getattr(built, name))
+    assert (reused.weighted_steps, reused.log_2pi_s) == (built.weighted_steps, built.log_2pi_s)
+    with pytest.raises(ValueError, match=r"controllers must have shape \(20, 3, 3\)"):
+        data.with_controllers(steps[:, :2])
+    on_actions = vb.GFAData.build(np.einsum("hdp,htp->htd", k, phi), phi, weights, [[0, 1], [2]])
+    with pytest.raises(ValueError, match=r"only data built by GFAData\.from_controllers"):
+        on_actions.with_controllers(steps)

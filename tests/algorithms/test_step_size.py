@@ -49,6 +49,14 @@ def test_csa_keeps_sigma_under_random_selection():
     assert abs(np.mean(logs)) < 0.25
 
 
+def test_csa_changes_sigma_by_at_most_a_factor_e_per_update():
+    """A shift far outside the search distribution (controllers told that it did not draw) would
+    overflow exp; pycma clips the change of log sigma at 1, and so does this."""
+    csa = CumulativeStepSize(5)
+    assert csa.update(np.full(5, 1e6), mu_eff=8.0) == pytest.approx(np.e, rel=1e-12)
+    assert csa.update(np.full(5, 1e100), mu_eff=8.0) == pytest.approx(np.e**2, rel=1e-12)
+
+
 def _run(returns_of, iterations=25, **kwargs):
     """The classic profile with CSA (and ``kwargs``), so that step-size control acts alone."""
     opt = GrouPS(

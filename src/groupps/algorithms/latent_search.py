@@ -168,7 +168,8 @@ class LatentSearch(Optimizer):
         # the last bit, and the paper and default profiles keep their numbers exactly.
         if self.sigma != 1.0:
             k = self.m + (k - self.m) / self.sigma
-        post = self._fit(self._data(k, index, weights, features))
+        data = self._data(k, index, weights, features)
+        post = self._fit(data)
         self.posterior = post
         shift, sigma = post.m_mean - self.m, self.sigma  # the shift is in units of sigma
         self.m = post.m_mean if sigma == 1.0 else self.m + sigma * shift
@@ -176,7 +177,12 @@ class LatentSearch(Optimizer):
             noise_variance = 1.0 / self.tau[self.grouping.group_of]
             self.step_size.update(whiten(shift, self.w, noise_variance), effective_sample_size(weights))
         if self._memory is not None:
-            post = self._fit_spread(self._data(k - post.m_mean, index, weights, features), self._memory)
+            steps = (
+                data.with_controllers(k[index] - post.m_mean)
+                if data.virtual_steps is not None
+                else self._data(k - post.m_mean, index, weights, features)
+            )
+            post = self._fit_spread(steps, self._memory)
         self.w = self.resize * post.w_mean
         self.tau = post.tau_mean / self.resize
         self.alpha = post.alpha_mean

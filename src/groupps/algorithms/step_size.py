@@ -25,6 +25,10 @@ from groupps.checks import check_integer
 Array = NDArray[np.float64]
 
 
+MAX_LOG_CHANGE = 1.0
+"""The largest change of log sigma in one update (pycma's ``max_delta_log_sigma``)."""
+
+
 def effective_sample_size(weights: Array) -> float:
     """mu_eff = (sum w)^2 / sum w^2 of recombination weights (any positive scale)."""
     w = np.asarray(weights, dtype=np.float64)
@@ -80,5 +84,9 @@ class CumulativeStepSize:
             raise ValueError(f"the shift must have {self.dimension} entries, got {y.size}")
         c, d = self.constants(mu_eff)
         self.path = (1 - c) * self.path + np.sqrt(c * (2 - c) * mu_eff) * y
-        self.sigma *= float(np.exp((c / d) * (np.linalg.norm(self.path) / self.expected_norm - 1)))
+        log_change = float((c / d) * (np.linalg.norm(self.path) / self.expected_norm - 1))
+        # at most a factor e per update, as pycma clips it (CMAAdaptSigmaCSA.max_delta_log_sigma):
+        # a shift far outside the search distribution (told controllers it did not draw) would
+        # otherwise overflow sigma
+        self.sigma *= float(np.exp(min(log_change, MAX_LOG_CHANGE)))
         return self.sigma

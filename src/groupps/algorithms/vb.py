@@ -117,6 +117,8 @@ class GFAData:
         flattened into one axis, so that the sums over them are matrix products
     group_order : (D,) the action dimensions sorted by group; group_starts : (G,) where each group
         begins in that order (for :meth:`group_sum`)
+    virtual_steps : (p, p) the features of the virtual steps of data built by
+        :meth:`from_controllers` (its controllers' actions are ``virtual_steps @ K_h^T``), else None
     """
 
     actions: Array
@@ -134,6 +136,7 @@ class GFAData:
     flat_step_weight: Array
     group_order: NDArray[np.intp]
     group_starts: NDArray[np.intp]
+    virtual_steps: Array | None = None
 
     @classmethod
     def build(
@@ -242,7 +245,22 @@ class GFAData:
             weighted_steps=float(phi.shape[-2] * w.sum()),
             log_2pi_s=log_2pi_s,
             gram_eigen=(w.sum() * eigenvalues, eigenvectors),  # the Gram matrix is sum(w) C
+            virtual_steps=virtual,
         )
+
+    def with_controllers(self, controllers: ArrayLike) -> GFAData:
+        """The data of other controllers (N, D, p) of the same rollouts: what :meth:`from_controllers`
+        gives for them with this data's features and weights, to the last bit, without computing
+        the features' statistics again (the latent search fits the kept rollouts and then their
+        steps around the fitted mean). Only for data built by :meth:`from_controllers`."""
+        if self.virtual_steps is None:
+            raise ValueError("only data built by GFAData.from_controllers takes other controllers")
+        k = np.asarray(controllers, dtype=np.float64)
+        n, p, _ = self.features.shape
+        if k.shape != (n, self.actions.shape[2], p):
+            raise ValueError(f"controllers must have shape {(n, self.actions.shape[2], p)}, got {k.shape}")
+        actions = self.virtual_steps @ k.transpose(0, 2, 1)
+        return replace(self, actions=actions, flat_actions=actions.reshape(n * p, -1))
 
     @classmethod
     def from_moment(
@@ -295,8 +313,10 @@ class GFAData:
         weighted_steps: float,
         log_2pi_s: float,
         gram_eigen: tuple[Array, Array] | None = None,
+        virtual_steps: Array | None = None,
     ) -> GFAData:
-        """``gram_eigen``: the feature Gram matrix's eigenvalues and eigenvectors, when known."""
+        """``gram_eigen``: the feature Gram matrix's eigenvalues and eigenvectors, when known;
+        ``virtual_steps``: see the attribute."""
         n, t, d = actions.shape
         flat_features = phi.reshape(n * t, -1)
         flat_step_weight = np.ascontiguousarray(step_weight).reshape(-1)
@@ -322,6 +342,7 @@ class GFAData:
             flat_step_weight=flat_step_weight,
             group_order=np.argsort(grouping.group_of, kind="stable"),
             group_starts=np.concatenate([[0], np.cumsum(grouping.sizes)[:-1]]).astype(np.intp),
+            virtual_steps=virtual_steps,
         )
 
     def group_sum(self, x: Array) -> Array:
