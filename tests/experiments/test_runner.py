@@ -138,6 +138,30 @@ def test_a_crafted_run_checkpoint_is_refused_by_field(tmp_path):
         run(spec, checkpoint_path=tmp_path / "previous.ckpt")
 
 
+def test_a_run_folder_of_other_optimiser_settings_under_the_same_spec_is_refused(tmp_path, capsys):
+    """A profile whose settings change between versions (as the default did after 0.3.0) keeps its
+    name: the run folder's settings.json, not its spec, tells the runs apart."""
+    out = tmp_path / "out"
+    tiny = ["run", "--iterations", "2", "--rollouts", "10", "--keep", "5", "--seeds", "1", "--workers", "1"]
+    assert main([*tiny, "--out", str(out)]) == 0
+    settings = out / "runs" / "groups-four-seed0" / "settings.json"
+    assert '"memory": 0.3' in settings.read_text()  # the optimiser's settings, as the spec built them
+    before = (out / "results.csv").read_text()
+    assert main([*tiny, "--out", str(out)]) == 0  # the same settings: the finished run is kept
+    assert (out / "results.csv").read_text() == before
+    settings.write_text(settings.read_text().replace('"memory": 0.3', '"memory": null'))
+    assert main([*tiny, "--out", str(out)]) == 2
+    assert "holds a run made with other settings of profile 'default' (memory differ)" in " ".join(
+        capsys.readouterr().err.split()
+    )
+    settings.unlink()  # as a folder of 0.3.0, which did not write the file
+    assert main([*tiny, "--out", str(out)]) == 2
+    assert "holds a run of an earlier groupps that did not record its settings" in " ".join(
+        capsys.readouterr().err.split()
+    )
+    assert (out / "results.csv").read_text() == before
+
+
 def test_a_sweep_checked_twice_builds_each_spec_once(monkeypatch):
     """The command line checks a sweep before its progress bar, and run_sweep checks it again."""
     from groupps.experiments.runner import RunSpec, check_sweep

@@ -2,7 +2,8 @@
 
 A sweep writes, under its output folder::
 
-    runs/<algorithm>-<grouping>-seed<seed>/config.json      the run's settings, written first
+    runs/<algorithm>-<grouping>-seed<seed>/config.json      the run's spec, written first
+    runs/<algorithm>-<grouping>-seed<seed>/settings.json    the optimiser's settings the spec gave
     runs/<algorithm>-<grouping>-seed<seed>/checkpoint.ckpt  the run so far, every few iterations
     runs/<algorithm>-<grouping>-seed<seed>/metrics.csv      one row per iteration, when finished
     runs/<algorithm>-<grouping>-seed<seed>/policy.npz       the final policy (M, W, tau, alpha, ...)
@@ -10,7 +11,9 @@ A sweep writes, under its output folder::
 
 Every file is written atomically (a temporary file, then a rename). Started again with the same
 settings after a crash (Ctrl-C, ``kill -9``, a lost machine), a sweep skips the finished runs and
-continues the others from their last checkpoint, with exactly the numbers of an uninterrupted sweep:
+continues the others from their last checkpoint, with exactly the numbers of an uninterrupted sweep
+(a run folder whose optimiser settings differ from the ones its spec gives now, because a profile
+changed between versions, is refused):
 a checkpoint (:mod:`groupps.checkpoint`, no code in it) holds the spec, the optimiser's state, the
 state of the task's and the reuse's random generators, the rows so far and the last iteration's
 told arrays (for reuse).
@@ -415,17 +418,52 @@ def check_sweep(specs: Sequence[RunSpec]) -> tuple[str, ...]:
     tasks = {spec.task for spec in specs}
     if len(tasks) != 1:
         raise ValueError(f"a sweep's runs must share one task, got {sorted(tasks)}")
-    return [_checked_columns(spec) for spec in specs][-1]
+    return [_checked(spec).columns for spec in specs][-1]
+
+
+class _Checked(NamedTuple):
+    """What building a spec tells a sweep: its result columns and its optimiser's settings (as
+    ``settings.json`` stores them)."""
+
+    columns: tuple[str, ...]
+    settings: str
 
 
 @lru_cache(maxsize=4096)
-def _checked_columns(spec: RunSpec) -> tuple[str, ...]:
-    """Build ``spec`` (closing the task: a gymnasium task holds an environment) and return its result
-    columns. A spec that passed is not built again in this process: the command line checks a sweep
-    before its progress bar shows, and :func:`run_sweep` checks it again."""
-    task, _ = spec.build()
+def _checked(spec: RunSpec) -> _Checked:
+    """Build ``spec`` (closing the task: a gymnasium task holds an environment). A spec that passed
+    is not built again in this process: the command line checks a sweep before its progress bar
+    shows, and :func:`run_sweep` checks it again."""
+    task, optimizer = spec.build()
     task.close()
-    return columns(task)
+    return _Checked(columns(task), _settings_text(optimizer.config.settings()))
+
+
+def _settings_text(settings: Mapping[str, Any]) -> str:
+    return json.dumps(settings, indent=2, sort_keys=True)
+
+
+def _check_settings(folder: Path, spec: RunSpec) -> None:
+    """``ValueError`` when the run folder holds work (a checkpoint or a finished run) of other
+    optimiser settings than ``spec`` gives now, or of a version that did not record them (a folder
+    without a ``config.json`` is left to the other checks)."""
+    has_work = (folder / CHECKPOINT).is_file() or (folder / "policy.npz").is_file()
+    if not (has_work and (folder / "config.json").is_file()):
+        return
+    path = folder / "settings.json"
+    if not path.is_file():
+        raise ValueError(
+            f"{folder} holds a run of an earlier groupps that did not record its settings, which may "
+            "have changed since (the default profile of groups and pepper did after 0.3.0): use "
+            "another output folder"
+        )
+    stored, now = json.loads(path.read_text()), json.loads(_checked(spec).settings)
+    if stored != now:
+        changed = sorted(key for key in {*stored, *now} if stored.get(key) != now.get(key))
+        raise ValueError(
+            f"{folder} holds a run made with other settings of profile {spec.profile!r} "
+            f"({', '.join(changed)} differ): use another output folder"
+        )
 
 
 def run_sweep(
@@ -454,6 +492,7 @@ def run_sweep(
                 f"{run_folder(out, spec)} holds a run with other settings ({stored}); "
                 "use another output folder"
             )
+        _check_settings(run_folder(out, spec), spec)
     rows_of: dict[str, list[dict[str, Any]]] = {}
 
     def record(name: str, rows: list[dict[str, Any]]) -> None:
@@ -466,6 +505,7 @@ def run_sweep(
         finished = _finished_rows(run_folder(out, spec))
         if finished is None:
             store.write_json(run_folder(out, spec) / "config.json", asdict(spec))
+            store.write_text(run_folder(out, spec) / "settings.json", _checked(spec).settings + "\n")
             todo.append(spec)
         else:
             record(spec.name, finished)
