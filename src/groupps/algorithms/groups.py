@@ -97,7 +97,7 @@ PROFILES: dict[str, GrouPSConfig] = {
 }
 """The settings by profile: ``paper`` as published; ``default``: rank weights, cumulative step-size
 adaptation and a memory of the exploration at rate 0.3, shrunk by its effective sample count
-(``docs/exploration.md``); ``classic``, the default up to version 0.3: the paper's search (returns
+(``docs/exploration.md``); ``classic``, the default up to version 0.3.0: the paper's search (returns
 as weights, no step-size control, no memory) with the priors, variance and weights chosen here
 (``docs/fig4.md``); ``rotation``, ``classic`` with the rotation step in every VB sweep;
 ``adaptive``, ``classic`` with rank weights and step-size adaptation; ``memory``, the default

@@ -165,7 +165,7 @@ class LatentSearch(Optimizer):
         index, weights = best_rollouts(r, self.keep, self.weight_total, self.weights)
         # The fit sees the search distribution at unit scale. At sigma = 1 (always, without step-size
         # control) the rescaling is skipped, here and for the mean below: M + (K - M) is not K to
-        # the last bit, and the paper and default profiles keep their numbers exactly.
+        # the last bit, and the paper and classic profiles keep their numbers exactly.
         if self.sigma != 1.0:
             k = self.m + (k - self.m) / self.sigma
         data = self._data(k, index, weights, features)
