@@ -12,7 +12,7 @@ from numpy.typing import ArrayLike, NDArray
 from groupps.algorithms import vb
 from groupps.algorithms.activity import effective_latent_dim
 from groupps.algorithms.base import lookup_profile
-from groupps.algorithms.latent_search import LatentSearch, LatentSearchConfig
+from groupps.algorithms.latent_search import CLASSIC_EXPLORATION, LatentSearch, LatentSearchConfig
 from groupps.checks import check_integer, check_positive
 from groupps.grouping import Grouping
 
@@ -76,7 +76,7 @@ class GrouPSConfig(LatentSearchConfig):
 
 
 _DEFAULT = GrouPSConfig()
-_CLASSIC = _DEFAULT.replace(weights="returns", step_size="none", memory=None, memory_shrinkage=False)
+_CLASSIC = _DEFAULT.replace(**CLASSIC_EXPLORATION)
 PROFILES: dict[str, GrouPSConfig] = {
     "paper": _CLASSIC.replace(
         initial_variance=10**1.5,

@@ -95,6 +95,16 @@ class LatentSearchConfig(Config):
             raise ValueError(f"memory_shrinkage must be True or False, got {self.memory_shrinkage!r}")
 
 
+CLASSIC_EXPLORATION: dict[str, Any] = {
+    "weights": "returns",
+    "step_size": "none",
+    "memory": None,
+    "memory_shrinkage": False,
+}
+"""The exploration levers turned off: the settings that make the default of a latent search's
+config the paper's search, as up to 0.3.0 (the ``classic`` profiles of GrouPS and PePPEr)."""
+
+
 class LatentSearch(Optimizer):
     """Controllers ``M + sigma (W Z + E)`` (D, p), the model fitted to the best ``keep`` rollouts.
 

@@ -11,7 +11,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from groupps.algorithms import vb
-from groupps.algorithms.latent_search import LatentSearch, LatentSearchConfig
+from groupps.algorithms.latent_search import CLASSIC_EXPLORATION, LatentSearch, LatentSearchConfig
 from groupps.grouping import Grouping, as_grouping
 
 Array = NDArray[np.float64]
@@ -30,7 +30,7 @@ class PePPErConfig(LatentSearchConfig):
 
 
 _DEFAULT = PePPErConfig()
-_CLASSIC = _DEFAULT.replace(weights="returns", step_size="none", memory=None, memory_shrinkage=False)
+_CLASSIC = _DEFAULT.replace(**CLASSIC_EXPLORATION)
 PROFILES: dict[str, PePPErConfig] = {
     "paper": _CLASSIC.replace(initial_variance=10**1.5, resize=np.sqrt(1.09)),
     "default": _DEFAULT,
