@@ -29,17 +29,24 @@ GROUP_NAMES = {
 """Readable names of the groups of the groupings this study reports."""
 
 
-def coupling_rows(sweep: Path) -> list[dict[str, object]]:
-    """One row per (profile, grouping, group) of the sweep's GrouPS runs: means over seeds."""
-    found: dict[tuple[str, str, str], list[tuple[np.ndarray, np.ndarray]]] = {}
+def groups_policies(sweep: Path) -> dict[tuple[str, str, str], list[dict[str, np.ndarray]]]:
+    """The final policies of a sweep folder's finished GrouPS runs, by (task, profile, grouping), in
+    the order of their folder names."""
+    found: dict[tuple[str, str, str], list[dict[str, np.ndarray]]] = {}
     for folder in sorted((sweep / "runs").glob("groups-*")):
         spec, policy = load_run(folder)
-        arrays = (policy["W"], policy["group_of"], policy["alpha"])
-        found.setdefault((spec.task, spec.profile, spec.grouping), []).append(
-            (shared_fraction(*arrays), group_coupling(*arrays))
-        )
+        found.setdefault((spec.task, spec.profile, spec.grouping), []).append(policy)
+    return found
+
+
+def coupling_rows(sweep: Path) -> list[dict[str, object]]:
+    """One row per (profile, grouping, group) of the sweep's GrouPS runs: means over seeds."""
     rows = []
-    for (task, profile, grouping), runs in found.items():
+    for (task, profile, grouping), policies in groups_policies(sweep).items():
+        runs = [
+            (shared_fraction(*arrays), group_coupling(*arrays))
+            for arrays in ((p["W"], p["group_of"], p["alpha"]) for p in policies)
+        ]
         shared = np.mean([s for s, _ in runs], axis=0)
         coupling = np.mean([c for _, c in runs], axis=0)
         names = GROUP_NAMES.get((task, grouping), tuple(f"g{m + 1}" for m in range(len(shared))))

@@ -17,8 +17,7 @@ from collections import defaultdict
 from pathlib import Path
 
 import numpy as np
-
-from groupps.experiments.runner import load_run
+from group_coupling import groups_policies
 
 
 def shares(policy: dict[str, np.ndarray]) -> tuple[float, float]:
@@ -36,9 +35,8 @@ def main() -> None:
     parser.add_argument("folders", nargs="+", type=Path, help="sweep folders")
     found: dict[tuple[str, str, str], list[tuple[float, float]]] = defaultdict(list)
     for folder in parser.parse_args().folders:
-        for run in sorted((folder / "runs").glob("groups-*")):
-            spec, policy = load_run(run)
-            found[(spec.task, spec.profile, spec.grouping)].append(shares(policy))
+        for key, policies in groups_policies(folder).items():
+            found[key] += [shares(policy) for policy in policies]
     for (task, profile, grouping), values in sorted(found.items()):
         latent, top = np.array(values).T
         print(
