@@ -12,11 +12,11 @@ each run is built by :class:`groupps.experiments.runner.RunSpec`, so its numbers
 - ``exploration``: rank weights (``weights="rank"``), cumulative step-size adaptation
   (``step_size="csa"``), both (the ``adaptive`` profile), and both with a memory of the exploration
   (``memory=0.3``, the ``memory`` profile), the memory shrunk (``memory_shrinkage=True``, the
-  ``default`` profile), and the default with mirrored sampling (``mirrored=True``, the ``mirrored``
-  profile); PePPEr with its classic, ``memory``, ``default`` and ``mirrored`` profiles (the same
+  ``unmirrored`` profile), and that with mirrored sampling (``mirrored=True``, the ``default``
+  profile); PePPEr with its classic, ``memory``, ``unmirrored`` and ``default`` profiles (the same
   levers); CMA-ES and VkD-CMA-ES with and without mirrored sampling;
-- ``latent-dim``: the ``memory`` and the ``default`` profile with K = 1, 2, 6 (the profiles') and 12
-  factors, and ``memory`` with 6 and the rotation step, which lets the ARD prune factors.
+- ``latent-dim``: the ``memory`` and the ``unmirrored`` profile with K = 1, 2, 6 (the profiles') and
+  12 factors, and ``memory`` with 6 and the rotation step, which lets the ARD prune factors.
 
 Writes one row per run to ``benchmarks/results/ablation-<study>.csv``, the summary table (mean ±
 std over seeds, Welch's p against GrouPS's classic profile) to ``ablation-<study>.md`` and the final values
@@ -90,12 +90,22 @@ STUDIES: dict[str, tuple[Method, ...]] = {
         ("GrouPS + step-size control (CSA)", "groups", "classic", {"step_size": "csa"}),
         ("GrouPS + rank weights + CSA", "groups", "adaptive", {}),
         ("GrouPS + rank weights + CSA + memory 0.3", "groups", "memory", {}),
-        ("GrouPS default: rank weights + CSA + shrunk memory 0.3", "groups", "default", {}),
+        ("GrouPS + rank weights + CSA + shrunk memory 0.3", "groups", "unmirrored", {}),
         ("PePPEr (classic)", "pepper", "classic", {}),
         ("PePPEr + rank weights + CSA + memory 0.3", "pepper", "memory", {}),
-        ("PePPEr default: rank weights + CSA + shrunk memory 0.3", "pepper", "default", {}),
-        ("GrouPS default + mirrored sampling", "groups", "mirrored", {}),
-        ("PePPEr default + mirrored sampling", "pepper", "mirrored", {}),
+        ("PePPEr + rank weights + CSA + shrunk memory 0.3", "pepper", "unmirrored", {}),
+        (
+            "GrouPS default: rank weights + CSA + shrunk memory 0.3 + mirrored sampling",
+            "groups",
+            "default",
+            {},
+        ),
+        (
+            "PePPEr default: rank weights + CSA + shrunk memory 0.3 + mirrored sampling",
+            "pepper",
+            "default",
+            {},
+        ),
         CMAES,
         ("CMA-ES + mirrored sampling", "cmaes", "mirrored", {}),
         ("VkD-CMA-ES", "vkdcma", "default", {}),
@@ -105,7 +115,7 @@ STUDIES: dict[str, tuple[Method, ...]] = {
         CLASSIC,
         *((f"GrouPS memory, K = {k}", "groups", "memory", {"latent_dim": k}) for k in (1, 2, 6, 12)),
         ("GrouPS memory, K = 6 with the rotation step", "groups", "memory", {"rotation": True}),
-        *((f"GrouPS default, K = {k}", "groups", "default", {"latent_dim": k}) for k in (1, 2, 6, 12)),
+        *((f"GrouPS unmirrored, K = {k}", "groups", "unmirrored", {"latent_dim": k}) for k in (1, 2, 6, 12)),
         CMAES,
     ),
 }

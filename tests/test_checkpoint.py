@@ -36,7 +36,7 @@ def grouping_for(name):
 @pytest.mark.parametrize(
     ("name", "profile"),
     [(name, "default") for name in sorted(ALGORITHMS)]
-    + [(name, "mirrored") for name in ("groups", "pepper", "cmaes")],
+    + [("groups", "unmirrored"), ("pepper", "unmirrored"), ("cmaes", "mirrored")],
 )
 def test_save_load_and_continue_equals_never_stopping(tmp_path, name, profile):
     straight = make_optimizer(name, TASK.features, grouping_for(name), profile=profile, seed=3)
@@ -243,6 +243,23 @@ def test_a_version_2_optimiser_checkpoint_is_refused_and_a_version_2_run_checkpo
     checkpoint.save({"rows": []}, tmp_path / "run.ckpt", kind="run")
     as_version_2(tmp_path / "run.ckpt")
     assert checkpoint.load(tmp_path / "run.ckpt", kind="run").value("rows") == []
+
+
+def test_a_checkpoint_from_before_a_setting_was_added_loads_as_it_was_made(tmp_path):
+    """``mirrored`` and ``memory_shrinkage`` came after 0.3.0, defaulting to True: a file without
+    them was made without mirrors or shrinkage, and resumes so."""
+    GrouPS(TASK.features, TASK.groupings["four"], seed=0).save(tmp_path / "opt.ckpt")
+    assert GrouPS.load(tmp_path / "opt.ckpt").config.mirrored
+
+    def drop_added(state):
+        del state["config"]["mirrored"], state["config"]["memory_shrinkage"]
+
+    rewrite(tmp_path / "opt.ckpt", drop_added)
+    config = GrouPS.load(tmp_path / "opt.ckpt").config
+    assert not config.mirrored and not config.memory_shrinkage
+    assert config == GrouPS(TASK.features, TASK.groupings["four"], seed=0).config.replace(
+        mirrored=False, memory_shrinkage=False
+    )
 
 
 def test_a_checkpoint_crafted_to_run_code_does_not_run_it(tmp_path):

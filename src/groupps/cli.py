@@ -56,8 +56,8 @@ class _HelpWithDefaults(argparse.ArgumentDefaultsHelpFormatter):
 
 PROFILE_HELP = (
     "hyperparameter profile: default or paper for every algorithm (groups also has classic, rotation, "
-    "adaptive, memory and mirrored; pepper classic, adaptive, memory and mirrored; cmaes, sepcma and "
-    "vkdcma mirrored), or one per algorithm, such as "
+    "adaptive, unmirrored and memory; pepper classic, adaptive, unmirrored and memory; cmaes, sepcma "
+    "and vkdcma mirrored), or one per algorithm, such as "
     "groups=classic (the others default) or paper,groups=rotation; 'groupps list algorithms' shows "
     "each profile's settings"
 )

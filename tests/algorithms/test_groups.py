@@ -92,8 +92,8 @@ def test_latent_dimension_grows_only_when_every_factor_is_active(task, rotation)
         opt.tell(k, task.returns(k))
         grew = opt.latent_dim - sizes[-1]
         assert grew in (0, 1) and opt.latent_dim <= 4
-        if grew:  # the fit just made had every factor active, and the new one starts at the noise's scale
-            assert effective_latent_dim(opt.posterior.alpha_mean) == sizes[-1]
+        if grew:  # the update's alpha had every factor active, and the new one starts at the noise's scale
+            assert effective_latent_dim(opt.alpha[:, :-1]) == sizes[-1]
             assert opt.w.shape == (12, opt.latent_dim) and opt.alpha.shape == (4, opt.latent_dim)
             np.testing.assert_array_equal(opt.alpha[:, -1], opt.tau)
         sizes.append(opt.latent_dim)

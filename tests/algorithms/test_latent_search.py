@@ -105,12 +105,19 @@ def test_shrinkage_without_a_memory_changes_nothing():
     np.testing.assert_array_equal(*means)
 
 
-@pytest.mark.parametrize(("method", "shrunk_at_most"), [("GrouPS", 3.0), ("PePPEr", 100.0)])
-def test_under_random_selection_a_shrunk_memory_keeps_the_exploration_near_isotropic(method, shrunk_at_most):
+@pytest.mark.parametrize(
+    ("method", "mirrored", "shrunk_at_most"),
+    [("GrouPS", False, 3.0), ("PePPEr", False, 100.0), ("GrouPS", True, 20.0), ("PePPEr", True, 100.0)],
+)
+def test_under_random_selection_a_shrunk_memory_keeps_the_exploration_near_isotropic(
+    method, mirrored, shrunk_at_most
+):
     """Returns that ignore the controllers, D = 60, 5 time features: the plain memory's factors feed on
     their own samples and its covariance runs away from isotropic (largest eigenvalue over the
     median 68 to 111 for GrouPS, 250 to 340 for PePPEr); the shrunk memory's does not (1.0 to 1.2,
-    and 21 to 50 for PePPEr, whose EM has no ARD)."""
+    and 21 to 50 for PePPEr, whose EM has no ARD). Mirrored, the shrinkage is weaker (9.7 to 14 for
+    GrouPS, 43 to 64 for PePPEr): the effective sample count takes a pair of mirrors for two
+    samples of the second moment, where they are nearly one."""
     from groupps.algorithms import optimizer_class
 
     phi = gaussian_time_features(20, np.linspace(0, 21, 5), 3.0)
@@ -119,7 +126,7 @@ def test_under_random_selection_a_shrunk_memory_keeps_the_exploration_near_isotr
         rng = np.random.default_rng(seed)
         opt = optimizer_class(method)(
             phi, [list(range(30)), list(range(30, 60))], memory=0.3, weights="rank", step_size="csa",
-            memory_shrinkage=shrink, seed=seed,
+            memory_shrinkage=shrink, mirrored=mirrored, seed=seed,
         )  # fmt: skip
         for _ in range(40):
             k = opt.ask()

@@ -16,15 +16,18 @@ GROUPING = [[0, 1], [2, 3]]
 @pytest.mark.parametrize("name", ["groups", "pepper"])
 @pytest.mark.parametrize("population", [3, 8, 31])
 def test_latent_search_mirrors_the_first_half_about_the_mean(name, population):
-    opt = make_optimizer(name, PHI, GROUPING, profile="mirrored", population_size=population, seed=1, keep=2)
+    opt = make_optimizer(name, PHI, GROUPING, population_size=population, seed=1, keep=2)
     opt.tell(opt.ask(), np.arange(1.0, population + 1))  # after an update sigma is not 1
     assert opt.sigma != 1.0
     half = (population + 1) // 2
     steps = opt.ask() - opt.mean
     np.testing.assert_allclose(steps[half:], -steps[: population - half], atol=1e-12)
     assert len({tuple(s.ravel()) for s in np.round(steps[:half], 12)}) == half  # the draws differ
-    default = make_optimizer(name, PHI, GROUPING, population_size=population, keep=2)
-    assert opt.config == default.config.replace(mirrored=True)
+    assert opt.config.mirrored  # the default
+    unmirrored = make_optimizer(
+        name, PHI, GROUPING, profile="unmirrored", population_size=population, seed=1, keep=2
+    )
+    assert len({tuple(s.ravel()) for s in np.round(unmirrored.ask() - unmirrored.mean, 12)}) == population
 
 
 @pytest.mark.parametrize(
@@ -69,9 +72,7 @@ def test_the_sample_size_of_a_mirrored_shift_counts_a_pair_by_its_weight_differe
 
 
 def test_equal_returns_with_return_weights_keep_a_mirrored_step_size_finite():
-    opt = make_optimizer(
-        "groups", PHI, GROUPING, profile="mirrored", weights="returns", population_size=4, keep=4, seed=0
-    )
+    opt = make_optimizer("groups", PHI, GROUPING, weights="returns", population_size=4, keep=4, seed=0)
     k = opt.ask()
     opt.tell(k, np.ones(4))  # every pair kept with the same weight: the mean does not move
     assert np.isfinite(opt.sigma) and np.all(np.isfinite(opt.step_size.path))
@@ -86,9 +87,7 @@ def test_under_random_selection_the_mirrored_step_size_keeps_far_more_of_its_sca
     phi = gaussian_time_features(20, np.linspace(0, 19, 5), 3.0)
 
     def final_log_sigma(counted, seed):
-        opt = make_optimizer(
-            "groups", phi, [list(range(6)), list(range(6, 12))], profile="mirrored", seed=seed
-        )
+        opt = make_optimizer("groups", phi, [list(range(6)), list(range(6, 12))], seed=seed)
         if not counted:
             opt._shift_sample_size = lambda steps, index, weights: effective_sample_size(weights)
         rng = np.random.default_rng(100 + seed)

@@ -19,9 +19,13 @@ def test_pepper_has_the_exploration_profiles_of_groups_with_the_same_levers():
     from groupps.algorithms import groups, pepper
 
     classic = pepper.PROFILES["classic"]
-    for name in ("default", "classic", "adaptive", "memory"):
+    for name in ("default", "classic", "adaptive", "unmirrored", "memory"):
         ours, theirs = pepper.PROFILES[name], groups.PROFILES[name]
-        levers = ("weights", "step_size", "memory", "memory_shrinkage", "weight_total", "keep", "latent_dim")
-        assert [getattr(ours, lever) for lever in levers] == [getattr(theirs, lever) for lever in levers]
-        plain = ours.replace(weights="returns", step_size="none", memory=None, memory_shrinkage=False)
+        levers = ("weights", "step_size", "memory", "memory_shrinkage", "mirrored", "weight_total", "keep")
+        assert [getattr(ours, lever) for lever in (*levers, "latent_dim")] == [
+            getattr(theirs, lever) for lever in (*levers, "latent_dim")
+        ]
+        plain = ours.replace(
+            weights="returns", step_size="none", memory=None, memory_shrinkage=False, mirrored=False
+        )
         assert plain == classic

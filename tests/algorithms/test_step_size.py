@@ -117,14 +117,17 @@ def test_csa_checkpoint_resumes_exactly(tmp_path):
         (GrouPS, "paper", "four", -1.3384656107941995, 188.68229886923208),
         (PePPEr, "classic", "one", -3.793165666889193, 98.65424330523068),
         (PePPEr, "paper", "one", 9.341895036896588, 191.08313153470178),
+        (GrouPS, "unmirrored", "four", -6.147172818763747, 83.43266580623632),
+        (PePPEr, "unmirrored", "one", -9.349771774743447, 82.05623865035732),
     ],
 )
-def test_the_paper_and_classic_profiles_give_the_numbers_they_gave_before(
+def test_the_paper_classic_and_unmirrored_profiles_give_the_numbers_they_gave_before(
     method, name, grouping, expected_sum, expected_distance
 ):
     """Five updates on the Fig. 4 task, seed 7: the values the code gave before rank weights and step
     sizes existed (GrouPS's computed with the commit before them, cf5e2d6; PePPEr's with 0.3.0, when
-    ``classic`` was ``default``), to the last bit."""
+    ``classic`` was ``default``), and ``unmirrored``'s when it was the default (1a6effd), to the
+    last bit."""
     task = BimanualReaching()
     profiles = {GrouPS: profile, PePPEr: pepper.PROFILES.__getitem__}[method]
     opt = method(task.features, task.groupings[grouping], profiles(name), seed=7)
@@ -157,8 +160,10 @@ def test_pepper_takes_the_same_levers():
 
 def test_the_default_is_the_classic_profile_with_every_lever_and_memory_the_default_without_shrinkage():
     default, classic, memory = profile("default"), profile("classic"), profile("memory")
-    assert default == classic.replace(weights="rank", step_size="csa", memory=0.3, memory_shrinkage=True)
-    assert memory == default.replace(memory_shrinkage=False)
+    levers = {"weights": "rank", "step_size": "csa", "memory": 0.3, "memory_shrinkage": True}
+    assert default == classic.replace(**levers, mirrored=True)
+    assert profile("unmirrored") == default.replace(mirrored=False)
+    assert memory == default.replace(memory_shrinkage=False, mirrored=False)
     assert GrouPS(PHI, [[0, 1], [2]], seed=0).config == default  # the keyword defaults are the profile
 
 

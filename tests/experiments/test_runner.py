@@ -151,8 +151,16 @@ def test_a_run_folder_of_other_optimiser_settings_under_the_same_spec_is_refused
     assert main([*tiny, "--out", str(out)]) == 0  # the same settings: the finished run is kept
     assert (out / "results.csv").read_text() == before
     written = json.loads(settings.read_text())
+    # a setting added since: the folder's run was made without it, as if it were off
     settings.write_text(json.dumps({k: v for k, v in written.items() if k != "mirrored"}))
-    assert main([*tiny, "--out", str(out)]) == 0  # a setting added since matches at its default
+    assert main([*tiny, "--out", str(out)]) == 2  # the default's mirrors are on now
+    assert "(mirrored differ)" in " ".join(capsys.readouterr().err.split())
+    assert main([*tiny, "--profile", "groups=unmirrored", "--out", str(out / "off")]) == 0
+    off = out / "off" / "runs" / "groups-four-seed0" / "settings.json"
+    off.write_text(json.dumps({k: v for k, v in json.loads(off.read_text()).items() if k != "mirrored"}))
+    kept = (out / "off" / "results.csv").read_text()
+    assert main([*tiny, "--profile", "groups=unmirrored", "--out", str(out / "off")]) == 0
+    assert (out / "off" / "results.csv").read_text() == kept  # matched as unmirrored: kept
     settings.write_text(json.dumps(written | {"memory": None}))
     assert main([*tiny, "--out", str(out)]) == 2
     assert "holds a run made with other settings of profile 'default' (memory differ)" in " ".join(

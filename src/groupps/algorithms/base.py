@@ -52,6 +52,9 @@ class Config:
 
     population_size: int = POPULATION_SIZE
     exploration_setting: ClassVar[str]
+    added_settings: ClassVar[dict[str, Any]] = {}
+    """Settings added after files recorded the settings whose default is not what the code did
+    before them, by name, with the value that did it (see :meth:`settings_of_earlier_files`)."""
     """The setting that is the variance of a controller entry's exploration at the start, which
     :meth:`scaled_exploration` scales."""
 
@@ -78,10 +81,11 @@ class Config:
         return {f.name: getattr(self, f.name) for f in dataclasses.fields(self)}
 
     @classmethod
-    def field_defaults(cls) -> dict[str, Any]:
-        """Every setting's default by name, the values a setting added in a later version takes
-        when it is not given (so that it keeps the behaviour from before it)."""
-        return cls().settings()
+    def settings_of_earlier_files(cls) -> dict[str, Any]:
+        """Every setting by name as a file that does not name it was made: a checkpoint or run
+        folder written before a setting was added ran with :attr:`added_settings`' value for it,
+        or else with its default."""
+        return cls().settings() | cls.added_settings
 
 
 ConfigT = TypeVar("ConfigT", bound=Config)
@@ -181,7 +185,8 @@ class Optimizer(ABC):
             raise ValueError(f"{grouping.where} is refused: {error}") from None
         settings = reader.child("config")
         try:
-            config = optimizer.config_class(**{key: settings.value(key) for key in settings.tree})
+            stored = {key: settings.value(key) for key in settings.tree}
+            config = optimizer.config_class(**(optimizer.config_class.settings_of_earlier_files() | stored))
             opt = optimizer(features, groups, config, seed=None)
         except (TypeError, ValueError) as error:
             raise ValueError(f"{settings.where} are refused: {error}") from None

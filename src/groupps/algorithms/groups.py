@@ -93,16 +93,17 @@ PROFILES: dict[str, GrouPSConfig] = {
     "classic": _CLASSIC,
     "rotation": _CLASSIC.replace(rotation=True),
     "adaptive": _CLASSIC.replace(weights="rank", step_size="csa"),
-    "memory": _DEFAULT.replace(memory_shrinkage=False),
-    "mirrored": _DEFAULT.replace(mirrored=True),
+    "unmirrored": _DEFAULT.replace(mirrored=False),
+    "memory": _DEFAULT.replace(memory_shrinkage=False, mirrored=False),
 }
 """The settings by profile: ``paper`` as published; ``default``: rank weights, cumulative step-size
-adaptation and a memory of the exploration at rate 0.3, shrunk by its effective sample count
-(``docs/exploration.md``); ``classic``, the default up to version 0.3.0: the paper's search (returns
-as weights, no step-size control, no memory) with the priors, variance and weights chosen here
-(``docs/fig4.md``); ``rotation``, ``classic`` with the rotation step in every VB sweep;
-``adaptive``, ``classic`` with rank weights and step-size adaptation; ``memory``, the default
-without the shrinkage; ``mirrored``, the default with mirrored sampling."""
+adaptation, a memory of the exploration at rate 0.3, shrunk by its effective sample count, and
+mirrored sampling (``docs/exploration.md``); ``classic``, the default up to version 0.3.0: the
+paper's search (returns as weights, no step-size control, no memory, no mirrors) with the priors,
+variance and weights chosen here (``docs/fig4.md``); ``rotation``, ``classic`` with the rotation
+step in every VB sweep; ``adaptive``, ``classic`` with rank weights and step-size adaptation;
+``unmirrored``, the default without mirrored sampling; ``memory``, ``unmirrored`` without the
+shrinkage."""
 
 
 def profile(name: str) -> GrouPSConfig:

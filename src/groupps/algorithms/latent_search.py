@@ -6,7 +6,7 @@ from __future__ import annotations
 
 from abc import abstractmethod
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -77,6 +77,7 @@ class LatentSearchConfig(Config):
     """
 
     exploration_setting = "initial_variance"
+    added_settings: ClassVar[dict[str, Any]] = {"memory_shrinkage": False, "mirrored": False}  # after 0.3.0
     latent_dim: int = 6
     keep: int = KEEP
     initial_variance: float = 1.0
@@ -87,7 +88,7 @@ class LatentSearchConfig(Config):
     step_size: str = "csa"
     memory: float | None = 0.3
     memory_shrinkage: bool = True
-    mirrored: bool = False
+    mirrored: bool = True
     state_fit: str = "controllers"
 
     def __post_init__(self) -> None:
@@ -115,6 +116,7 @@ CLASSIC_EXPLORATION: dict[str, Any] = {
     "step_size": "none",
     "memory": None,
     "memory_shrinkage": False,
+    "mirrored": False,
 }
 """The exploration levers turned off: the settings that make the default of a latent search's
 config the paper's search, as up to 0.3.0 (the ``classic`` profiles of GrouPS and PePPEr)."""

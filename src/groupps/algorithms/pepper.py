@@ -36,11 +36,11 @@ PROFILES: dict[str, PePPErConfig] = {
     "default": _DEFAULT,
     "classic": _CLASSIC,
     "adaptive": _CLASSIC.replace(weights="rank", step_size="csa"),
-    "memory": _DEFAULT.replace(memory_shrinkage=False),
-    "mirrored": _DEFAULT.replace(mirrored=True),
+    "unmirrored": _DEFAULT.replace(mirrored=False),
+    "memory": _DEFAULT.replace(memory_shrinkage=False, mirrored=False),
 }
 """``paper``: resize sqrt(1.09), 20 EM iterations, 6 latent dimensions, initial variance 10^1.5;
-``default``, ``classic``, ``adaptive``, ``memory`` and ``mirrored``: GrouPS's exploration levers of
+``default``, ``classic``, ``adaptive``, ``unmirrored`` and ``memory``: GrouPS's exploration levers of
 the profiles of those names (:data:`groupps.algorithms.groups.PROFILES`) with PePPEr's initial variance, so
 that PePPEr and GrouPS compare with the same exploration (``docs/exploration.md``)."""
 

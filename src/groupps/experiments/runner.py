@@ -448,7 +448,8 @@ def _check_settings(folder: Path, spec: RunSpec) -> None:
     """``ValueError`` when the run folder holds work (a checkpoint or a finished run) of other
     optimiser settings than ``spec`` gives now, or of a version that did not record them (a folder
     without a ``config.json`` is left to the other checks). A setting that the folder does not name,
-    added in a later version, matches when it is at its default."""
+    added in a later version, matches at the value the folder's run was made with
+    (:meth:`~groupps.algorithms.base.Config.settings_of_earlier_files`)."""
     has_work = (folder / CHECKPOINT).is_file() or (folder / "policy.npz").is_file()
     if not (has_work and (folder / "config.json").is_file()):
         return
@@ -460,9 +461,8 @@ def _check_settings(folder: Path, spec: RunSpec) -> None:
             "another output folder"
         )
     stored, now = json.loads(path.read_text()), json.loads(_checked(spec).settings)
-    # a setting added since the folder was written takes its default, which keeps the old behaviour
-    defaults = algorithm_module(spec.algorithm).OPTIMIZER.config_class.field_defaults()
-    expected = {**json.loads(_settings_text(defaults)), **stored}
+    earlier = algorithm_module(spec.algorithm).OPTIMIZER.config_class.settings_of_earlier_files()
+    expected = {**json.loads(_settings_text(earlier)), **stored}
     changed = sorted(key for key in {*expected, *now} if expected.get(key) != now.get(key))
     if changed:
         raise ValueError(
