@@ -71,6 +71,31 @@ def test_the_sample_size_of_a_mirrored_shift_counts_a_pair_by_its_weight_differe
     assert mirrored_sample_size(np.stack([s, -s]), equal) == effective_sample_size(equal)
 
 
+@pytest.mark.parametrize("population", [1, 2, 7, 30])
+def test_the_pairs_in_the_order_of_ask_count_as_the_general_search_counts_them(population):
+    """ask puts step i + ceil(H/2) opposite step i, which is checked directly; interleaved, the same
+    pairs (and the unpaired middle step) go through the general search. A zero step is no mirror.
+    (That the default's numbers did not change is the golden test of ``test_step_size.py``.)"""
+    from groupps.algorithms.step_size import mirrored_sample_size
+
+    rng = np.random.default_rng(population)
+    half, pairs = (population + 1) // 2, population // 2
+    drawn = rng.standard_normal((half, 3, 4))
+    weights = rng.uniform(0, 2, population) * (rng.random(population) < 0.7)
+    weights[0] = 1.0
+    in_ask_order = np.concatenate([drawn, -drawn[:pairs]])
+    order = [i for pair in zip(range(pairs), range(half, population), strict=True) for i in pair]
+    order += list(range(pairs, half))
+    interleaved = in_ask_order[order]
+    np.testing.assert_array_equal(interleaved[1 : 2 * pairs : 2], -interleaved[: 2 * pairs : 2])
+    expected = mirrored_sample_size(interleaved, weights[order])
+    assert mirrored_sample_size(in_ask_order, weights) == pytest.approx(expected, rel=1e-12)
+    if pairs:
+        in_ask_order[0] = in_ask_order[half] = 0.0
+        expected = mirrored_sample_size(in_ask_order[order], weights[order])
+        assert mirrored_sample_size(in_ask_order, weights) == pytest.approx(expected, rel=1e-12)
+
+
 def test_equal_returns_with_return_weights_keep_a_mirrored_step_size_finite():
     opt = make_optimizer("groups", PHI, GROUPING, weights="returns", population_size=4, keep=4, seed=0)
     k = opt.ask()

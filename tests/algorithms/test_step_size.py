@@ -119,6 +119,8 @@ def test_csa_checkpoint_resumes_exactly(tmp_path):
         (PePPEr, "paper", "one", 9.341895036896588, 191.08313153470178),
         (GrouPS, "unmirrored", "four", -6.147172818763747, 83.43266580623632),
         (PePPEr, "unmirrored", "one", -9.349771774743447, 82.05623865035732),
+        (GrouPS, "default", "four", 0.2388570761032236, 124.8566667964611),
+        (PePPEr, "default", "one", 1.7316127392833147, 112.77525068268548),
     ],
 )
 def test_the_paper_classic_and_unmirrored_profiles_give_the_numbers_they_gave_before(
@@ -126,8 +128,8 @@ def test_the_paper_classic_and_unmirrored_profiles_give_the_numbers_they_gave_be
 ):
     """Five updates on the Fig. 4 task, seed 7: the values the code gave before rank weights and step
     sizes existed (GrouPS's computed with the commit before them, cf5e2d6; PePPEr's with 0.3.0, when
-    ``classic`` was ``default``), and ``unmirrored``'s when it was the default (1a6effd), to the
-    last bit."""
+    ``classic`` was ``default``), ``unmirrored``'s when it was the default (1a6effd) and the
+    default's when mirrored sampling joined it (fc84bc3), to the last bit."""
     task = BimanualReaching()
     profiles = {GrouPS: profile, PePPEr: pepper.PROFILES.__getitem__}[method]
     opt = method(task.features, task.groupings[grouping], profiles(name), seed=7)

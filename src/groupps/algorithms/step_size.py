@@ -49,9 +49,17 @@ def mirrored_sample_size(steps: Array, weights: Array) -> float:
     flat = np.asarray(steps, dtype=np.float64).reshape(len(steps), -1)
     w = np.asarray(weights, dtype=np.float64)
     norms = np.linalg.norm(flat, axis=1)
+    # a mirror to rounding cancels to 1e-9 of its length
+    h, half = len(flat), (len(flat) + 1) // 2
+    first, second = np.arange(h - half), np.arange(half, h)
+    mirrors = np.linalg.norm(flat[first] + flat[second], axis=1) <= 1e-9 * norms[first]
+    if np.all(mirrors & (norms[first] > 0)):
+        # the order of ask: step i + ceil(H/2) mirrors step i; summed in the order of the search below
+        variance = sum([*((w[first] - w[second]) ** 2), *(w[h - half : half] ** 2)], 0.0)
+        return float(w.sum() ** 2 / variance) if variance > 0 else effective_sample_size(w)
     scale = np.outer(norms, norms)
-    # candidates by the cosine (one matrix product), each checked directly: a mirror to rounding
-    # cancels to 1e-9 of its length
+    # otherwise (reused or foreign steps) candidates by the cosine (one matrix product), each
+    # checked directly
     cosine = (flat @ flat.T) / np.where(scale > 0, scale, np.inf)
     unpaired, variance = set(range(len(flat))), 0.0
     for a in range(len(flat)):
