@@ -7,8 +7,8 @@ variance per controller entry (GrouPS 1.0, CMA-ES 0.35), chosen on the bimanual 
 features. With normalised observations, p of them with unit variance, a controller entry of
 variance v gives actions of standard deviation about sqrt(v p), several times the torque bound at
 v = 1. This runs GrouPS's ``classic`` profile (the default up to 0.3.0) and CMA-ES at v = 0.1 (and
-GrouPS at 0.35 on Hopper and Walker2d), and GrouPS's ``adaptive``, ``memory`` and ``default``
-profiles at 0.1, with the study's budgets and seeds, and writes
+GrouPS at 0.35 on Hopper and Walker2d), GrouPS's ``adaptive``, ``memory``, ``unmirrored`` and
+``default`` profiles and mirrored CMA-ES at 0.1, with the study's budgets and seeds, and writes
 ``benchmarks/results/locomotion-scale.csv`` (one row per run) and ``locomotion-scale.md`` (mean ±
 std of the final return over the seeds). Runs already in the CSV are kept, unless ``--all`` runs
 every one again; ``--seeds N`` adds the missing seeds up to N, and ``--environments`` restricts the
@@ -34,21 +34,27 @@ RUNS = (
     ("Hopper-v5", "groups", "one", 0.1, "classic"),
     ("Hopper-v5", "groups", "one", 0.1, "adaptive"),
     ("Hopper-v5", "groups", "one", 0.1, "memory"),
+    ("Hopper-v5", "groups", "one", 0.1, "unmirrored"),
     ("Hopper-v5", "groups", "one", 0.1, "default"),
     ("Hopper-v5", "cmaes", NO_GROUPING, 0.1, "default"),
+    ("Hopper-v5", "cmaes", NO_GROUPING, 0.1, "mirrored"),
     ("HalfCheetah-v5", "groups", "legs", 0.1, "classic"),
     ("HalfCheetah-v5", "groups", "legs", 0.1, "adaptive"),
     ("HalfCheetah-v5", "groups", "legs", 0.1, "memory"),
+    ("HalfCheetah-v5", "groups", "legs", 0.1, "unmirrored"),
     ("HalfCheetah-v5", "groups", "legs", 0.1, "default"),
     ("HalfCheetah-v5", "groups", "one", 0.1, "classic"),
     ("HalfCheetah-v5", "cmaes", NO_GROUPING, 0.1, "default"),
+    ("HalfCheetah-v5", "cmaes", NO_GROUPING, 0.1, "mirrored"),
     ("Walker2d-v5", "groups", "legs", 0.1, "classic"),
     ("Walker2d-v5", "groups", "legs", 0.1, "adaptive"),
     ("Walker2d-v5", "groups", "legs", 0.1, "memory"),
+    ("Walker2d-v5", "groups", "legs", 0.1, "unmirrored"),
     ("Walker2d-v5", "groups", "legs", 0.1, "default"),
     ("Walker2d-v5", "groups", "one", 0.35, "classic"),
     ("Walker2d-v5", "groups", "one", 0.1, "classic"),
     ("Walker2d-v5", "cmaes", NO_GROUPING, 0.1, "default"),
+    ("Walker2d-v5", "cmaes", NO_GROUPING, 0.1, "mirrored"),
     ("Ant-v5", "groups", "legs", 0.1, "memory"),
     ("Ant-v5", "cmaes", NO_GROUPING, 0.1, "default"),
 )
@@ -101,7 +107,10 @@ def table(rows: list[dict[str, object]]) -> str:
         finals = [float(r["final_return"]) for r in rows if configuration(r) == run]  # type: ignore[arg-type]
         if not finals:
             continue
-        method = "CMA-ES" if algorithm == "cmaes" else f"GrouPS ({grouping}), {profile}"
+        if algorithm == "cmaes":
+            method = "CMA-ES" if profile == "default" else f"CMA-ES, {profile}"
+        else:
+            method = f"GrouPS ({grouping}), {profile}"
         per_seed = ", ".join(f"{v:.0f}" for v in finals)
         mean = f"{np.mean(finals):.0f} ± {np.std(finals):.0f}"
         lines.append(f"| {env_id} | {method} | {variance:g} | {mean} | {per_seed} |")

@@ -58,7 +58,7 @@ class CMAESConfig(Config):
     initial_variance : sigma0^2, per controller entry
     variant : ``"full"``, ``"sep"`` or ``"vkd"`` (see :func:`variant_options`)
     options : further pycma options (``cma.CMAOptions``); an unknown name is a ``ValueError``
-    mirrored : mirrored sampling, as GrouPS's ``mirrored``: pycma mirrors half of every population
+    mirrored : mirrored sampling, as GrouPS's default: pycma mirrors half of every population
         (``CMA_mirrors``, unconditionally: ``CMA_mirrormethod=0``), so that the methods compare
         with the same sampling; False (pycma's default) draws every controller afresh
     population_size : lambda (see :class:`~groupps.algorithms.base.Config`)
@@ -118,7 +118,7 @@ VARIANT_PROFILES: dict[str, dict[str, CMAESConfig]] = {
 method), ``default`` at the best of the initial-variance grid that chose every method's default (Fig. 4
 task, 10 seeds, summed distance at iteration 100: full 0.35; sep 68.7 / 59.6 / 63.2 at 0.1 / 0.35 / 1.0;
 VkD 58.4 / 50.3 / 32.9 / 76.3 at 0.1 / 0.35 / 1.0 / 3.0); ``mirrored``, the default with mirrored
-sampling (as GrouPS's ``mirrored`` profile)."""
+sampling (as GrouPS and PePPEr sample by default)."""
 PROFILES = VARIANT_PROFILES["full"]
 
 
