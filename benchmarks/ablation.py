@@ -15,8 +15,9 @@ each run is built by :class:`groupps.experiments.runner.RunSpec`, so its numbers
   ``unmirrored`` profile), and that with mirrored sampling (``mirrored=True``, the ``default``
   profile); PePPEr with its classic, ``memory``, ``unmirrored`` and ``default`` profiles (the same
   levers); CMA-ES and VkD-CMA-ES with and without mirrored sampling;
-- ``latent-dim``: the ``memory`` and the ``unmirrored`` profile with K = 1, 2, 6 (the profiles') and
-  12 factors, and ``memory`` with 6 and the rotation step, which lets the ARD prune factors.
+- ``latent-dim``: the ``memory``, ``unmirrored`` and ``default`` profiles with K = 1, 2, 6 (the
+  profiles') and 12 factors, and ``memory`` with 6 and the rotation step, which lets the ARD prune
+  factors.
 
 Writes one row per run to ``benchmarks/results/ablation-<study>.csv``, the summary table (mean ±
 std over seeds, Welch's p against GrouPS's classic profile) to ``ablation-<study>.md`` and the final values
@@ -116,6 +117,7 @@ STUDIES: dict[str, tuple[Method, ...]] = {
         *((f"GrouPS memory, K = {k}", "groups", "memory", {"latent_dim": k}) for k in (1, 2, 6, 12)),
         ("GrouPS memory, K = 6 with the rotation step", "groups", "memory", {"rotation": True}),
         *((f"GrouPS unmirrored, K = {k}", "groups", "unmirrored", {"latent_dim": k}) for k in (1, 2, 6, 12)),
+        *((f"GrouPS default, K = {k}", "groups", "default", {"latent_dim": k}) for k in (1, 2, 6, 12)),
         CMAES,
     ),
 }
