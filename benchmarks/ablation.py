@@ -16,8 +16,8 @@ each run is built by :class:`groupps.experiments.runner.RunSpec`, so its numbers
   profile); PePPEr with its classic, ``memory``, ``unmirrored`` and ``default`` profiles (the same
   levers); CMA-ES and VkD-CMA-ES with and without mirrored sampling;
 - ``latent-dim``: the ``memory``, ``unmirrored`` and ``default`` profiles with K = 1, 2, 6 (the
-  profiles') and 12 factors, and ``memory`` with 6 and the rotation step, which lets the ARD prune
-  factors.
+  profiles') and 12 factors, ``memory`` with 6 and the rotation step, which lets the ARD prune
+  factors, and the default with K grown from 1 while every factor is active (``max_latent_dim``).
 
 Writes one row per run to ``benchmarks/results/ablation-<study>.csv``, the summary table (mean ±
 std over seeds, Welch's p against GrouPS's classic profile) to ``ablation-<study>.md`` and the final values
@@ -118,6 +118,12 @@ STUDIES: dict[str, tuple[Method, ...]] = {
         ("GrouPS memory, K = 6 with the rotation step", "groups", "memory", {"rotation": True}),
         *((f"GrouPS unmirrored, K = {k}", "groups", "unmirrored", {"latent_dim": k}) for k in (1, 2, 6, 12)),
         *((f"GrouPS default, K = {k}", "groups", "default", {"latent_dim": k}) for k in (1, 2, 6, 12)),
+        (
+            "GrouPS default, K grown from 1 (at most 12)",
+            "groups",
+            "default",
+            {"latent_dim": 1, "max_latent_dim": 12},
+        ),
         CMAES,
     ),
 }
