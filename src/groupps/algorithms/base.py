@@ -52,11 +52,11 @@ class Config:
 
     population_size: int = POPULATION_SIZE
     exploration_setting: ClassVar[str]
+    """The setting that is the variance of a controller entry's exploration at the start, which
+    :meth:`scaled_exploration` scales."""
     added_settings: ClassVar[dict[str, Any]] = {}
     """Settings added after files recorded the settings whose default is not what the code did
     before them, by name, with the value that did it (see :meth:`settings_of_earlier_files`)."""
-    """The setting that is the variance of a controller entry's exploration at the start, which
-    :meth:`scaled_exploration` scales."""
 
     def __post_init__(self) -> None:
         check_integer("population_size", self.population_size)

@@ -77,6 +77,7 @@ class GrouPSConfig(LatentSearchConfig):
 
 _DEFAULT = GrouPSConfig()
 _CLASSIC = _DEFAULT.replace(**CLASSIC_EXPLORATION)
+_UNMIRRORED = _DEFAULT.replace(mirrored=False)
 PROFILES: dict[str, GrouPSConfig] = {
     "paper": _CLASSIC.replace(
         initial_variance=10**1.5,
@@ -93,8 +94,8 @@ PROFILES: dict[str, GrouPSConfig] = {
     "classic": _CLASSIC,
     "rotation": _CLASSIC.replace(rotation=True),
     "adaptive": _CLASSIC.replace(weights="rank", step_size="csa"),
-    "unmirrored": _DEFAULT.replace(mirrored=False),
-    "memory": _DEFAULT.replace(memory_shrinkage=False, mirrored=False),
+    "unmirrored": _UNMIRRORED,
+    "memory": _UNMIRRORED.replace(memory_shrinkage=False),
 }
 """The settings by profile: ``paper`` as published; ``default``: rank weights, cumulative step-size
 adaptation, a memory of the exploration at rate 0.3, shrunk by its effective sample count, and

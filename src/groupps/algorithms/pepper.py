@@ -31,13 +31,14 @@ class PePPErConfig(LatentSearchConfig):
 
 _DEFAULT = PePPErConfig()
 _CLASSIC = _DEFAULT.replace(**CLASSIC_EXPLORATION)
+_UNMIRRORED = _DEFAULT.replace(mirrored=False)
 PROFILES: dict[str, PePPErConfig] = {
     "paper": _CLASSIC.replace(initial_variance=10**1.5, resize=np.sqrt(1.09)),
     "default": _DEFAULT,
     "classic": _CLASSIC,
     "adaptive": _CLASSIC.replace(weights="rank", step_size="csa"),
-    "unmirrored": _DEFAULT.replace(mirrored=False),
-    "memory": _DEFAULT.replace(memory_shrinkage=False, mirrored=False),
+    "unmirrored": _UNMIRRORED,
+    "memory": _UNMIRRORED.replace(memory_shrinkage=False),
 }
 """``paper``: resize sqrt(1.09), 20 EM iterations, 6 latent dimensions, initial variance 10^1.5;
 ``default``, ``classic``, ``adaptive``, ``unmirrored`` and ``memory``: GrouPS's exploration levers of

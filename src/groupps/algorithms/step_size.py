@@ -54,14 +54,22 @@ def mirrored_sample_size(steps: Array, weights: Array) -> float:
     first, second = np.arange(h - half), np.arange(half, h)
     mirrors = np.linalg.norm(flat[first] + flat[second], axis=1) <= 1e-9 * norms[first]
     if np.all(mirrors & (norms[first] > 0)):
-        # the order of ask: step i + ceil(H/2) mirrors step i; summed in the order of the search below
-        variance = sum([*((w[first] - w[second]) ** 2), *(w[h - half : half] ** 2)], 0.0)
-        return float(w.sum() ** 2 / variance) if variance > 0 else effective_sample_size(w)
+        # the order of ask: step i + ceil(H/2) mirrors step i; the terms in the order of the search
+        terms = [*((w[first] - w[second]) ** 2), *(w[h - half : half] ** 2)]
+    else:
+        terms = _searched_mirror_terms(flat, w, norms)
+    variance = sum(terms, 0.0)
+    return float(w.sum() ** 2 / variance) if variance > 0 else effective_sample_size(w)
+
+
+def _searched_mirror_terms(flat: Array, w: Array, norms: Array) -> list[float]:
+    """The variance terms of :func:`mirrored_sample_size` for steps (H, n) in any order (reused or
+    foreign ones): ``(w_a - w_b)^2`` for each pair, ``w^2`` for each unpaired step, in the order of
+    each pair's first step. Candidates come from the cosine (one matrix product), each checked
+    directly."""
     scale = np.outer(norms, norms)
-    # otherwise (reused or foreign steps) candidates by the cosine (one matrix product), each
-    # checked directly
     cosine = (flat @ flat.T) / np.where(scale > 0, scale, np.inf)
-    unpaired, variance = set(range(len(flat))), 0.0
+    unpaired, terms = set(range(len(flat))), []
     for a in range(len(flat)):
         if a not in unpaired:
             continue
@@ -75,11 +83,11 @@ def mirrored_sample_size(steps: Array, weights: Array) -> float:
             None,
         )
         if partner is None:
-            variance += w[a] ** 2
+            terms.append(w[a] ** 2)
         else:
             unpaired.discard(partner)
-            variance += (w[a] - w[partner]) ** 2
-    return float(w.sum() ** 2 / variance) if variance > 0 else effective_sample_size(w)
+            terms.append((w[a] - w[partner]) ** 2)
+    return terms
 
 
 def whiten(shift: Array, w: Array, noise_variance: Array) -> Array:
