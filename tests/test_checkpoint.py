@@ -36,7 +36,8 @@ def grouping_for(name):
 @pytest.mark.parametrize(
     ("name", "profile"),
     [(name, "default") for name in sorted(ALGORITHMS)]
-    + [("groups", "unmirrored"), ("pepper", "unmirrored"), ("cmaes", "mirrored")],
+    + [("groups", "unmirrored"), ("pepper", "unmirrored"), ("cmaes", "mirrored")]
+    + [("groups", "progress"), ("pepper", "progress")],
 )
 def test_save_load_and_continue_equals_never_stopping(tmp_path, name, profile):
     straight = make_optimizer(name, TASK.features, grouping_for(name), profile=profile, seed=3)

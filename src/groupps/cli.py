@@ -36,7 +36,7 @@ from groupps.experiments.locomotion import check as check_locomotion
 from groupps.experiments.profiles import profile_for
 from groupps.experiments.reproduce import EXPERIMENTS, experiment, reproduce, specs
 from groupps.experiments.runner import NO_GROUPING, RunSpec, check_sweep, load_run, run_sweep
-from groupps.experiments.scaling import FAMILIES, all_specs, experiments, scaling
+from groupps.experiments.scaling import STUDIES, all_specs, experiments, scaling
 from groupps.experiments.summary import mean_column, p_column, std_column, summarise, summarised_iterations
 from groupps.tasks import TASK_FORMS, TASKS, BimanualReaching, make_task
 from groupps.weighting import KEEP, POPULATION_SIZE
@@ -56,8 +56,8 @@ class _HelpWithDefaults(argparse.ArgumentDefaultsHelpFormatter):
 
 PROFILE_HELP = (
     "hyperparameter profile: default or paper for every algorithm (groups also has classic, rotation, "
-    "adaptive, unmirrored and memory; pepper classic, adaptive, unmirrored and memory; cmaes, sepcma "
-    "and vkdcma mirrored), or one per algorithm, such as "
+    "adaptive, unmirrored, memory and progress; pepper classic, adaptive, unmirrored, memory and "
+    "progress; cmaes, sepcma and vkdcma mirrored), or one per algorithm, such as "
     "groups=classic (the others default) or paper,groups=rotation; 'groupps list algorithms' shows "
     "each profile's settings"
 )
@@ -151,7 +151,7 @@ def _parser() -> argparse.ArgumentParser:
     )
     _add_common(run)
     rep = command("reproduce", help="reproduce one of the paper's experiments")
-    rep.add_argument("name", help=f"one of: {', '.join(EXPERIMENTS)}, scaling, locomotion")
+    rep.add_argument("name", help=f"one of: {', '.join([*EXPERIMENTS, *STUDIES])}, locomotion")
     rep.add_argument(
         "--environments",
         nargs="+",
@@ -286,16 +286,19 @@ def _sweep_options(
 
 
 def _scaling(args: argparse.Namespace, console: Console) -> None:
+    """``reproduce scaling`` or ``reproduce valley``: a study over task families."""
     args.seeds = 10 if args.seeds is None else args.seeds
-    runs = all_specs(args.seeds, args.iterations, args.profile, tuple(FAMILIES))
+    families = STUDIES[args.name]
+    runs = all_specs(args.seeds, args.iterations, args.profile, families)
     # the command line's settings are shared by every experiment of the study: checking the first
     # before the progress bar shows bad input as its error alone (scaling() checks them all)
     check_sweep(
-        specs(experiments()[0][1], seeds=args.seeds, iterations=args.iterations, profile=args.profile)
+        specs(experiments(families)[0][1], seeds=args.seeds, iterations=args.iterations, profile=args.profile)
     )
     backend = _backend(args, console)
-    with _progress(console, f"scaling ({args.profile})", len(runs) * args.iterations) as advance:
-        rows = scaling(args.out, **_sweep_options(args, backend, advance))
+    with _progress(console, f"{args.name} ({args.profile})", len(runs) * args.iterations) as advance:
+        options = _sweep_options(args, backend, advance)
+        rows = scaling(args.out, families=families, stem=args.name, **options)
     table = Table(title=f"final metric at iteration {args.iterations} (mean ± std over seeds)")
     for name in ("task", "D", "method", "final", "p vs matching", "angle to W* (deg)", "activity = truth"):
         table.add_column(name)
@@ -311,7 +314,9 @@ def _scaling(args: argparse.Namespace, console: Console) -> None:
             "" if match == "" else f"{match:.0%}",
         )
     console.print(table)
-    console.print(f"wrote summary.csv, scaling.png and scaling.pdf, and one folder per task, in {args.out}")
+    console.print(
+        f"wrote summary.csv, {args.name}.png and {args.name}.pdf, and one folder per task, in {args.out}"
+    )
 
 
 def _locomotion(args: argparse.Namespace, console: Console) -> None:
@@ -353,7 +358,7 @@ def _locomotion(args: argparse.Namespace, console: Console) -> None:
 def _reproduce(args: argparse.Namespace, console: Console) -> None:
     if args.environments is not None and args.name != "locomotion":
         raise ValueError("--environments applies to reproduce locomotion only")
-    if args.name == "scaling":
+    if args.name in STUDIES:
         _scaling(args, console)
         return
     if args.name == "locomotion":

@@ -5,6 +5,7 @@ from groupps import BimanualReaching, GrouPS
 from groupps.algorithms import make_optimizer
 from groupps.algorithms.activity import effective_latent_dim
 from groupps.algorithms.groups import profile
+from groupps.tasks import make_task
 
 
 @pytest.fixture(scope="module")
@@ -153,3 +154,45 @@ def test_registry(task):
         make_optimizer("sgd", task.features, task.groupings["one"])
     with pytest.raises(ValueError, match="unknown profile 'fast'; known: paper, default"):
         make_optimizer("groups", task.features, task.groupings["one"], profile="fast")
+
+
+def _scaled_run(scale, relative_priors, iterations=12):
+    """GrouPS on a quadratic task whose controllers are in units ``scale`` times smaller (the
+    optimum and the start variance scaled to match); the means, in the task's own units."""
+    rng = np.random.default_rng(5)
+    optimum = rng.standard_normal((6, 4))
+    phi = np.linalg.qr(rng.standard_normal((10, 4)))[0] * np.sqrt(10)
+    opt = GrouPS(
+        phi, [[0, 1, 2], [3, 4, 5]], latent_dim=2, seed=3, tol=None,
+        initial_variance=0.5 * scale**2, relative_priors=relative_priors,
+    )  # fmt: skip
+    means = []
+    for _ in range(iterations):
+        k = opt.ask()
+        opt.tell(k, np.exp(-np.sum((k / scale - optimum) ** 2, axis=(1, 2)) / 10))
+        means.append(opt.mean / scale)
+    return np.array(means)
+
+
+def test_relative_priors_make_the_search_the_same_in_any_units_of_the_controllers():
+    unit = _scaled_run(1.0, relative_priors=True)
+    np.testing.assert_allclose(_scaled_run(0.03, relative_priors=True), unit, rtol=1e-6, atol=1e-8)
+    # the paper's priors, in the bimanual task's units, pull a small task's noise towards variance 1
+    assert not np.allclose(_scaled_run(0.03, relative_priors=False), _scaled_run(1.0, relative_priors=False))
+
+
+def test_relative_priors_keep_the_noise_at_the_start_scale_on_a_small_task():
+    task = make_task("valley-36")
+    grouping = task.groupings["true"]
+    for relative, bound in ((True, 2.0), (False, None)):
+        opt = GrouPS(
+            task.features, grouping, seed=0, relative_priors=relative,
+            initial_variance=task.exploration_scale,
+        )  # fmt: skip
+        k = opt.ask()
+        opt.tell(k, task.returns(k))
+        growth = (1 / opt.tau).max() / task.exploration_scale
+        if bound is None:
+            assert growth > 5.0  # the absolute Gamma(10, 10) prior: 1/tau jumps towards 1
+        else:
+            assert growth < bound

@@ -160,10 +160,10 @@ def test_pepper_takes_the_same_levers():
     assert opt.weights == "rank" and opt.sigma > 2.0
 
 
-def test_the_default_is_the_classic_profile_with_every_lever_and_memory_the_default_without_shrinkage():
+def test_the_default_is_classic_with_every_lever_and_relative_priors_and_memory_is_it_unshrunk():
     default, classic, memory = profile("default"), profile("classic"), profile("memory")
     levers = {"weights": "rank", "step_size": "csa", "memory": 0.3, "memory_shrinkage": True}
-    assert default == classic.replace(**levers, mirrored=True)
+    assert default == classic.replace(**levers, mirrored=True, relative_priors=True)
     assert profile("unmirrored") == default.replace(mirrored=False)
     assert memory == default.replace(memory_shrinkage=False, mirrored=False)
     assert GrouPS(PHI, [[0, 1], [2]], seed=0).config == default  # the keyword defaults are the profile

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -12,7 +12,12 @@ from numpy.typing import ArrayLike, NDArray
 from groupps.algorithms import vb
 from groupps.algorithms.activity import effective_latent_dim
 from groupps.algorithms.base import lookup_profile
-from groupps.algorithms.latent_search import CLASSIC_EXPLORATION, LatentSearch, LatentSearchConfig
+from groupps.algorithms.latent_search import (
+    CLASSIC_EXPLORATION,
+    PROGRESS,
+    LatentSearch,
+    LatentSearchConfig,
+)
 from groupps.checks import check_integer, check_positive
 from groupps.grouping import Grouping
 
@@ -31,6 +36,12 @@ class GrouPSConfig(LatentSearchConfig):
     a_tau, b_tau : Gamma prior (shape, rate) on each group's noise precision tau_m
     a_alpha, b_alpha : Gamma prior on the ARD precisions alpha_mk of W
     prior_variance : sigma^2, variance of the prior on M around the previous M
+    relative_priors : ``b_tau``, ``b_alpha`` and ``prior_variance`` are in units of
+        ``initial_variance``: the prior mean of every noise variance is then the starting variance
+        whatever the task's units, and the search is the same on a task whose controllers are
+        rescaled (``docs/valley.md``). False (the paper's) takes them as they are, in the units of
+        the paper's bimanual task, where they pull the noise towards variance 1 on a task that
+        starts far below it
     inner_iterations : maximum VB sweeps per update (paper: 20)
     tol : stop the sweeps when the ELBO rises by at most ``tol * max(1, |ELBO|)``; None runs all
     rotation : run the rotation step in every VB sweep (:func:`~groupps.algorithms.vb.rotate`):
@@ -49,13 +60,18 @@ class GrouPSConfig(LatentSearchConfig):
     a_alpha: float = 1e-3
     b_alpha: float = 1e-3
     prior_variance: float = 100.0
+    relative_priors: bool = True
     tol: float | None = 1e-6
     rotation: bool = False
     max_latent_dim: int | None = None
     ard_rank: int | None = None
 
+    added_settings: ClassVar[dict[str, Any]] = {**LatentSearchConfig.added_settings, "relative_priors": False}
+
     def __post_init__(self) -> None:
         super().__post_init__()
+        if not isinstance(self.relative_priors, bool):
+            raise ValueError(f"relative_priors must be True or False, got {self.relative_priors!r}")
         if self.max_latent_dim is not None:
             check_integer("max_latent_dim", self.max_latent_dim, self.latent_dim)
         if self.tol is not None:
@@ -63,20 +79,22 @@ class GrouPSConfig(LatentSearchConfig):
         self.priors(np.zeros((1, 1)))  # validates the hyperparameters
 
     def priors(self, m_prior: Array) -> vb.Priors:
-        """The VB fit's priors around ``m_prior`` (D, p)."""
+        """The VB fit's priors around ``m_prior`` (D, p); with ``relative_priors`` the rates and the
+        variance times ``initial_variance``."""
+        unit = self.initial_variance if self.relative_priors else 1.0
         return vb.Priors(
             m_prior,
-            sigma2=self.prior_variance,
+            sigma2=self.prior_variance * unit,
             a_alpha=self.a_alpha,
-            b_alpha=self.b_alpha,
+            b_alpha=self.b_alpha * unit,
             a_tau=self.a_tau,
-            b_tau=self.b_tau,
+            b_tau=self.b_tau * unit,
             ard_rank=self.ard_rank,
         )
 
 
 _DEFAULT = GrouPSConfig()
-_CLASSIC = _DEFAULT.replace(**CLASSIC_EXPLORATION)
+_CLASSIC = _DEFAULT.replace(**CLASSIC_EXPLORATION, relative_priors=False)
 _UNMIRRORED = _DEFAULT.replace(mirrored=False)
 PROFILES: dict[str, GrouPSConfig] = {
     "paper": _CLASSIC.replace(
@@ -96,6 +114,7 @@ PROFILES: dict[str, GrouPSConfig] = {
     "adaptive": _CLASSIC.replace(weights="rank", step_size="csa"),
     "unmirrored": _UNMIRRORED,
     "memory": _UNMIRRORED.replace(memory_shrinkage=False),
+    "progress": _DEFAULT.replace(**PROGRESS),
 }
 """The settings by profile: ``paper`` as published; ``default``: rank weights, cumulative step-size
 adaptation, a memory of the exploration at rate 0.3, shrunk by its effective sample count, and
@@ -104,7 +123,10 @@ paper's search (returns as weights, no step-size control, no memory, no mirrors)
 variance and weights chosen here (``docs/fig4.md``); ``rotation``, ``classic`` with the rotation
 step in every VB sweep; ``adaptive``, ``classic`` with rank weights and step-size adaptation;
 ``unmirrored``, the default without mirrored sampling; ``memory``, ``unmirrored`` without the
-shrinkage."""
+shrinkage; ``progress``, the default with the levers that let the latent space learn the direction of
+progress (:data:`~groupps.algorithms.latent_search.PROGRESS`, ``docs/valley.md``). The default and
+the profiles built on it state the priors in units of the starting variance (``relative_priors``);
+``paper``, ``classic`` and those built on it take them as the paper does."""
 
 
 def profile(name: str) -> GrouPSConfig:
@@ -152,20 +174,24 @@ class GrouPS(LatentSearch):
         **settings: Any,
     ) -> None:
         super().__init__(features, grouping, config, seed, settings)
+        if self.config.relative_priors:  # W's prior precision at the start, in the same units
+            self.alpha = self.alpha / self.config.initial_variance
         self.tol = self.config.tol
         self.rotation = bool(self.config.rotation)
         self.max_latent_dim = self.config.max_latent_dim
 
-    def _fit(self, data: vb.GFAData) -> vb.GFAPosterior:
-        """The VB fit to the kept rollouts, started at the current parameters."""
-        return self._vb_fit(data, self.config.priors(self.m))
+    def _fit(self, data: vb.GFAData, start: Array) -> vb.GFAPosterior:
+        """The VB fit to the kept rollouts, its prior on M around the current M, started at M =
+        ``start`` and the current W, tau and alpha."""
+        return self._vb_fit(data, self.config.priors(self.m), start)
 
     def _fit_pinned(self, data: vb.GFAData) -> vb.GFAPosterior:
         """The VB fit to the memory's data, which have no features: M stays at its prior mean, 0."""
-        return self._vb_fit(data, self.config.priors(np.zeros(self.shape)))
+        zero = np.zeros(self.shape)
+        return self._vb_fit(data, self.config.priors(zero), zero)
 
-    def _vb_fit(self, data: vb.GFAData, priors: vb.Priors) -> vb.GFAPosterior:
-        post = vb.initial_posterior(data, priors.m_prior, self.w, self.tau, self.alpha, priors)
+    def _vb_fit(self, data: vb.GFAData, priors: vb.Priors, start: Array) -> vb.GFAPosterior:
+        post = vb.initial_posterior(data, start, self.w, self.tau, self.alpha, priors)
         return vb.fit_posterior(
             post, data, priors, max_sweeps=self.inner_iterations, tol=self.tol, rotation=self.rotation
         )

@@ -67,6 +67,24 @@ class LatentSearchConfig(Config):
         draws' own spread puts into the mean's shift. With ``step_size="csa"`` the path counts how
         the pairs cancel (:func:`~groupps.algorithms.step_size.mirrored_sample_size`). False (the
         paper's) draws every controller afresh
+    mean_start : where the fit's M starts: ``"previous"`` (the paper's), at the current M, or
+        ``"kept"``, at the weighted mean of the kept controllers. The mean-field fit updates M and
+        the latents in turn, and along a factor whose variance is lambda times the noise's each
+        sweep moves M by only about 1 / (1 + lambda) of the way: started at the previous M, M lags
+        behind the kept rollouts along the strong factors, where the search makes its progress
+        (``docs/valley.md``). Both starts reach the same fixed point
+    memory_centre : with a memory, the centre of the steps it remembers: ``"fitted"``, this
+        iteration's fitted M (selection has shrunk the spread along the step the mean just took),
+        or ``"previous"``, the M that drew them (as CMA-ES's rank-mu update), so that the direction
+        the search moves in enters W
+    path_weight : with a memory, the share beta in [0, 1) of an iteration's remembered moment that
+        comes from the evolution path of the mean's shifts instead of from the steps: the moment
+        added is ``(1 - beta) S_steps + beta sum(w) P C P^T`` (``C`` the features' metric), so
+        that the consistent direction of progress, which no single iteration's noisy shift shows,
+        enters W; 0 keeps no path
+    path_rate : c_c in (0, 1], the path's rate: ``P <- (1 - c_c) P + sqrt(c_c (2 - c_c) mu_eff)
+        shift``, so that under random selection P is distributed as one draw of the exploration
+        (Hansen's rank-one update)
     state_fit : with state features (``features`` given to :meth:`~LatentSearch.tell`):
         ``"controllers"`` fits the kept controllers in the mean metric of the features they saw
         (:meth:`~groupps.algorithms.vb.GFAData.from_controllers`), so that M stays between the
@@ -77,7 +95,13 @@ class LatentSearchConfig(Config):
     """
 
     exploration_setting = "initial_variance"
-    added_settings: ClassVar[dict[str, Any]] = {"memory_shrinkage": False, "mirrored": False}  # after 0.3.0
+    added_settings: ClassVar[dict[str, Any]] = {  # after 0.3.0
+        "memory_shrinkage": False,
+        "mirrored": False,
+        "mean_start": "previous",
+        "memory_centre": "fitted",
+        "path_weight": 0.0,
+    }
     latent_dim: int = 6
     keep: int = KEEP
     initial_variance: float = 1.0
@@ -89,6 +113,10 @@ class LatentSearchConfig(Config):
     memory: float | None = 0.3
     memory_shrinkage: bool = True
     mirrored: bool = True
+    mean_start: str = "previous"
+    memory_centre: str = "fitted"
+    path_weight: float = 0.0
+    path_rate: float = 0.1
     state_fit: str = "controllers"
 
     def __post_init__(self) -> None:
@@ -102,6 +130,12 @@ class LatentSearchConfig(Config):
         check_choice("weights", self.weights, ("returns", "rank"))
         check_choice("step_size", self.step_size, ("none", "csa"))
         check_choice("state_fit", self.state_fit, ("controllers", "actions"))
+        check_choice("mean_start", self.mean_start, ("previous", "kept"))
+        check_choice("memory_centre", self.memory_centre, ("fitted", "previous"))
+        if not (isinstance(self.path_weight, int | float) and 0 <= self.path_weight < 1):
+            raise ValueError(f"path_weight must be in [0, 1), got {self.path_weight!r}")
+        if not (isinstance(self.path_rate, int | float) and 0 < self.path_rate <= 1):
+            raise ValueError(f"path_rate must be in (0, 1], got {self.path_rate!r}")
         if self.memory is not None and not (
             isinstance(self.memory, int | float) and np.isfinite(self.memory) and 0 < self.memory <= 1
         ):
@@ -117,9 +151,17 @@ CLASSIC_EXPLORATION: dict[str, Any] = {
     "memory": None,
     "memory_shrinkage": False,
     "mirrored": False,
+    "mean_start": "previous",
+    "memory_centre": "fitted",
+    "path_weight": 0.0,
 }
 """The exploration levers turned off: the settings that make the default of a latent search's
 config the paper's search, as up to 0.3.0 (the ``classic`` profiles of GrouPS and PePPEr)."""
+
+PROGRESS: dict[str, Any] = {"mean_start": "kept", "memory_centre": "previous", "path_weight": 0.2}
+"""The levers that let the latent space learn the direction of progress (``docs/valley.md``): M
+started at the kept rollouts' mean, the memory centred on the M that drew them, and the evolution
+path in the memory (the ``progress`` profiles of GrouPS and PePPEr)."""
 
 
 class LatentSearch(Optimizer):
@@ -152,6 +194,10 @@ class LatentSearch(Optimizer):
         self.state_fit = config.state_fit
         self.memory = None if config.memory is None else float(config.memory)
         self._memory = None if self.memory is None else StepMemory.empty(self.memory, self.action_dim)
+        self._path: Array | None = (
+            np.zeros(self.shape) if self._memory is not None and config.path_weight > 0 else None
+        )
+        """The evolution path of the mean's shifts at unit scale (D, p), with a path weight."""
         # M = 0; W with N(0, initial_variance / K) entries, the generator's first draw; tau, alpha
         g, k, variance = grouping.n_groups, self.latent_dim, config.initial_variance
         self.m: Array = np.zeros(self.shape)
@@ -200,25 +246,44 @@ class LatentSearch(Optimizer):
         if self.sigma != 1.0:
             k = self.m + (k - self.m) / self.sigma
         data = self._data(k, index, weights, features)
-        post = self._fit(data)
+        kept_mean = np.tensordot(weights / weights.sum(), k[index], axes=1)
+        post = self._fit(data, kept_mean if self.config.mean_start == "kept" else self.m)
         self.posterior = post
-        shift, sigma = post.m_mean - self.m, self.sigma  # the shift is in units of sigma
+        previous, shift, sigma = self.m, post.m_mean - self.m, self.sigma  # the shift in units of sigma
+        if self.step_size is not None or self._path is not None:
+            mu_eff = self._shift_sample_size(k - self.m, index, weights)
         if self.step_size is not None:  # whitened by the covariance that drew the rollouts
             noise_variance = 1.0 / self.tau[self.grouping.group_of]
-            mu_eff = self._shift_sample_size(k - self.m, index, weights)
             self.step_size.update(whiten(shift, self.w, noise_variance), mu_eff)
         self.m = post.m_mean if sigma == 1.0 else self.m + sigma * shift
         if self._memory is not None:
-            steps = (
-                data.with_controllers(k[index] - post.m_mean)
-                if data.virtual_steps is not None
-                else self._data(k - post.m_mean, index, weights, features)
-            )
-            post = self._fit_spread(steps, self._memory)
+            centre = previous if self.config.memory_centre == "previous" else post.m_mean
+            steps = self._centred(data, k - centre, index, weights, features)
+            path_moment = None
+            if self._path is not None:
+                rate = self.config.path_rate
+                self._path = (1 - rate) * self._path + np.sqrt(rate * (2 - rate) * mu_eff) * shift
+                along = np.broadcast_to(self._path, k.shape)  # every kept rollout's metric
+                path_moment = self._centred(data, along, index, weights, features).step_moment()
+            post = self._fit_spread(steps, self._memory, path_moment)
         self.w = self.resize * post.w_mean
         self.tau = post.tau_mean / self.resize
         self.alpha = post.alpha_mean
         self._after_update()
+
+    def _centred(
+        self,
+        data: vb.GFAData,
+        steps: Array,
+        index: NDArray[np.intp],
+        weights: Array,
+        features: ArrayLike | None,
+    ) -> vb.GFAData:
+        """The fit's data for other controllers (H, D, p) of the same rollouts, such as their steps
+        around a centre: ``data`` with them in place of the kept controllers."""
+        if data.virtual_steps is not None:
+            return data.with_controllers(steps[index])
+        return self._data(steps, index, weights, features)
 
     def _shift_sample_size(self, steps: Array, index: NDArray[np.intp], weights: Array) -> float:
         """mu_eff of the mean's shift for CSA, from the weights of the kept rows ``index`` of the
@@ -247,8 +312,9 @@ class LatentSearch(Optimizer):
         return vb.GFAData.build(actions, phi[index], weights, self.grouping)
 
     @abstractmethod
-    def _fit(self, data: vb.GFAData) -> vb.GFAPosterior:
-        """The model fitted to ``data``, started at the current parameters."""
+    def _fit(self, data: vb.GFAData, start: Array) -> vb.GFAPosterior:
+        """The model fitted to ``data`` with its prior on M around the current M, started at M =
+        ``start`` (D, p) and the current W, tau and alpha."""
 
     @abstractmethod
     def _fit_pinned(self, data: vb.GFAData) -> vb.GFAPosterior:
@@ -257,11 +323,14 @@ class LatentSearch(Optimizer):
     def _after_update(self) -> None:
         """What a method does after its parameters are set (GrouPS may grow K)."""
 
-    def _fit_spread(self, steps: vb.GFAData, memory: StepMemory) -> vb.GFAPosterior:
+    def _fit_spread(
+        self, steps: vb.GFAData, memory: StepMemory, path_moment: Array | None = None
+    ) -> vb.GFAPosterior:
         """W, tau and alpha fitted, with M pinned at 0, to this iteration's ``steps`` (the kept
-        rollouts around this iteration's fitted mean) remembered with the earlier iterations' at
-        the memory's rate; the memory counts as one iteration's steps."""
-        memory.remember(steps)
+        rollouts around the memory's centre) remembered with the earlier iterations' at the
+        memory's rate, with the evolution path's moment (D, D) at ``path_weight`` if given; the
+        memory counts as one iteration's steps."""
+        memory.remember(steps, path_moment, self.config.path_weight)
         data = memory.as_data(
             steps.weighted_steps, self.grouping, self.n_features, self.config.memory_shrinkage
         )
@@ -281,6 +350,7 @@ class LatentSearch(Optimizer):
             "latent_dim": self.latent_dim,
             "step_size": None if step is None else {"sigma": step.sigma, "path": step.path},
             "memory": None if self._memory is None else self._memory.state(),
+            **({} if self._path is None else {"progress_path": self._path}),
         }
 
     def restore_state(self, state: StateReader) -> None:
@@ -298,6 +368,8 @@ class LatentSearch(Optimizer):
             self.step_size.sigma = step.number("sigma", positive=True)
             self.step_size.path = step.array("path", (self.step_size.dimension,))
         self._memory = self._read_memory(state)
+        if self._path is not None:
+            self._path = state.array("progress_path", (d, p))
         self.posterior = None
         super().restore_state(state)
 

@@ -71,10 +71,15 @@ class StepMemory:
         """A memory of nothing at ``rate``, for D = ``action_dim``."""
         return cls(rate, np.zeros((action_dim, action_dim)))
 
-    def remember(self, steps: vb.GFAData) -> None:
-        """Decay the memory by (1 - c) and add c times the sums of ``steps``."""
+    def remember(self, steps: vb.GFAData, path_moment: Array | None = None, path_weight: float = 0.0) -> None:
+        """Decay the memory by (1 - c) and add c times the sums of ``steps``; with ``path_moment``
+        (D, D), the moment added is ``(1 - path_weight)`` times the steps' and ``path_weight``
+        times it (the same step count: the path stands in for part of the iteration)."""
         rate, decay = self.rate, 1.0 - self.rate
-        self.moment = decay * self.moment + rate * steps.step_moment()
+        moment = steps.step_moment()
+        if path_moment is not None:
+            moment = (1.0 - path_weight) * moment + path_weight * path_moment
+        self.moment = decay * self.moment + rate * moment
         self.weighted_steps = decay * self.weighted_steps + rate * steps.weighted_steps
         self.log_2pi_s = decay * self.log_2pi_s + rate * steps.log_2pi_s
         self.rollout_weights = decay * self.rollout_weights + rate * float(steps.weights.sum())

@@ -11,7 +11,12 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from groupps.algorithms import vb
-from groupps.algorithms.latent_search import CLASSIC_EXPLORATION, LatentSearch, LatentSearchConfig
+from groupps.algorithms.latent_search import (
+    CLASSIC_EXPLORATION,
+    PROGRESS,
+    LatentSearch,
+    LatentSearchConfig,
+)
 from groupps.grouping import Grouping, as_grouping
 
 Array = NDArray[np.float64]
@@ -39,11 +44,13 @@ PROFILES: dict[str, PePPErConfig] = {
     "adaptive": _CLASSIC.replace(weights="rank", step_size="csa"),
     "unmirrored": _UNMIRRORED,
     "memory": _UNMIRRORED.replace(memory_shrinkage=False),
+    "progress": _DEFAULT.replace(**PROGRESS),
 }
 """``paper``: resize sqrt(1.09), 20 EM iterations, 6 latent dimensions, initial variance 10^1.5;
-``default``, ``classic``, ``adaptive``, ``unmirrored`` and ``memory``: GrouPS's exploration levers of
-the profiles of those names (:data:`groupps.algorithms.groups.PROFILES`) with PePPEr's initial variance, so
-that PePPEr and GrouPS compare with the same exploration (``docs/exploration.md``)."""
+``default``, ``classic``, ``adaptive``, ``unmirrored``, ``memory`` and ``progress``: GrouPS's
+exploration levers of the profiles of those names (:data:`groupps.algorithms.groups.PROFILES`) with
+PePPEr's initial variance, so that PePPEr and GrouPS compare with the same exploration
+(``docs/exploration.md``)."""
 
 
 MIN_NOISE_VARIANCE = 1e-100
@@ -98,9 +105,9 @@ class PePPEr(LatentSearch):
         one = Grouping((tuple(range(as_grouping(grouping).action_dim)),), "one")
         super().__init__(features, one, config, seed, settings)
 
-    def _fit(self, data: vb.GFAData) -> vb.GFAPosterior:
-        """``inner_iterations`` EM steps from the current parameters."""
-        return self._em(data, self.m, fit_mean=True)
+    def _fit(self, data: vb.GFAData, start: Array) -> vb.GFAPosterior:
+        """``inner_iterations`` EM steps from M = ``start`` and the current W and tau."""
+        return self._em(data, start, fit_mean=True)
 
     def _fit_pinned(self, data: vb.GFAData) -> vb.GFAPosterior:
         """EM steps for W and tau with M held at 0."""

@@ -124,7 +124,7 @@ def experiment(name: str) -> Experiment:
     try:
         return EXPERIMENTS[name]
     except KeyError:
-        raise unknown_name("experiment", name, [*EXPERIMENTS, "scaling", "locomotion"]) from None
+        raise unknown_name("experiment", name, [*EXPERIMENTS, "scaling", "valley", "locomotion"]) from None
 
 
 def specs(exp: Experiment, *, seeds: int, iterations: int, profile: str) -> list[RunSpec]:

@@ -28,8 +28,8 @@ from groupps.experiments.figures import save_figure
 from groupps.experiments.reproduce import Experiment, cma_family, run_experiment, specs
 from groupps.experiments.runner import NO_GROUPING, RunSpec, check_sweep, load_run, run_name
 from groupps.experiments.summary import MethodKey, mean_column, p_column, std_column
-from groupps.tasks import SynergyTask, make_task
-from groupps.tasks.synergy import subspace_angles_deg
+from groupps.tasks import make_task
+from groupps.tasks.synergy import PlantedSynergyTask, subspace_angles_deg
 
 if TYPE_CHECKING:  # matplotlib is imported where a figure is drawn
     from matplotlib.figure import Figure
@@ -37,8 +37,13 @@ if TYPE_CHECKING:  # matplotlib is imported where a figure is drawn
 FAMILIES: dict[str, tuple[tuple[str, ...], str]] = {
     "bimanual": (("bimanual", "bimanual-12", "bimanual-25", "bimanual-50"), "four"),
     "synergy": (("synergy", "synergy-30", "synergy-60", "synergy-120"), "true"),
+    "valley": (("valley-36", "valley-72", "valley-144"), "true"),
 }
 """Family -> (its tasks, the grouping that matches their structure)."""
+
+STUDIES: dict[str, tuple[str, ...]] = {"scaling": ("bimanual", "synergy"), "valley": ("valley",)}
+"""The ``reproduce`` studies built on these families: ``scaling`` (the many-joints study) and
+``valley`` (where the latent space must pay off, ``docs/valley.md``)."""
 
 
 def methods(matching: str) -> tuple[tuple[MethodKey, str], ...]:
@@ -52,7 +57,7 @@ def methods(matching: str) -> tuple[tuple[MethodKey, str], ...]:
     )
 
 
-def experiments(families: tuple[str, ...] = tuple(FAMILIES)) -> list[tuple[str, Experiment]]:
+def experiments(families: tuple[str, ...] = STUDIES["scaling"]) -> list[tuple[str, Experiment]]:
     """(family, experiment) for every task of the chosen families."""
     unknown = [f for f in families if f not in FAMILIES]
     if unknown:
@@ -80,7 +85,9 @@ def all_specs(seeds: int, iterations: int, profile: str, families: tuple[str, ..
     ]
 
 
-def _synergy_recovery(task: SynergyTask, folder: Path, key: MethodKey, seeds: int) -> dict[str, float | str]:
+def _synergy_recovery(
+    task: PlantedSynergyTask, folder: Path, key: MethodKey, seeds: int
+) -> dict[str, float | str]:
     """Mean largest principal angle (degrees) and, with alpha and the true grouping, the fraction of
     seeds whose active-factor patterns equal the truth."""
     angles, matches = [], []
@@ -90,7 +97,7 @@ def _synergy_recovery(task: SynergyTask, folder: Path, key: MethodKey, seeds: in
             return {"angle_deg": "", "activity_match": ""}
         angles.append(float(subspace_angles_deg(task.synergies, policy["W"]).max()))
         if "alpha" in policy and key[1] == "true":
-            active = factor_activity(policy["alpha"])[: task.n_groups]  # the idle group holds no factor
+            active = factor_activity(policy["alpha"])[: task.n_groups]  # the idle or extra group holds none
             found = sorted(tuple(int(m) for m in np.flatnonzero(col)) for col in active.T if col.any())
             matches.append(float(found == sorted(task.patterns)))
     return {
@@ -105,12 +112,14 @@ def scaling(
     seeds: int = 10,
     iterations: int = 100,
     profile: str = "default",
-    families: tuple[str, ...] = tuple(FAMILIES),
+    families: tuple[str, ...] = STUDIES["scaling"],
     backend: Backend | None = None,
     checkpoint_every: int = 10,
     progress: Callable[[int], None] | None = None,
+    stem: str = "scaling",
 ) -> list[dict[str, Any]]:
-    """Run the study into ``out``; returns the rows of ``out/summary.csv``."""
+    """Run the study into ``out``; returns the rows of ``out/summary.csv``, and draws
+    ``out/<stem>.png`` / ``.pdf``."""
     for _, exp in experiments(families):  # check everything before any file is written
         check_sweep(specs(exp, seeds=seeds, iterations=iterations, profile=profile))
     out = Path(out)
@@ -147,11 +156,11 @@ def scaling(
                 "angle_deg": "",
                 "activity_match": "",
             }
-            if isinstance(task, SynergyTask):
+            if isinstance(task, PlantedSynergyTask):
                 row |= _synergy_recovery(task, out / exp.task, key, seeds)
             rows.append(row)
     store.write_csv(out / "summary.csv", rows, list(rows[0]))
-    save_figure(scaling_figure(rows), out / "scaling")
+    save_figure(scaling_figure(rows), out / stem)
     return rows
 
 

@@ -10,6 +10,7 @@ from groupps.names import unknown_name
 from groupps.tasks.base import Rollouts, Task, grouping_of
 from groupps.tasks.bimanual import BimanualReaching
 from groupps.tasks.synergy import SynergyTask
+from groupps.tasks.valley import ValleyTask
 
 
 def _humanoid(small_feet: bool = False, **kwargs: Any) -> Task:
@@ -29,12 +30,20 @@ TASKS: dict[str, Callable[[], Task]] = {
         f"synergy-{5 * size}": partial(SynergyTask, group_size=size, n_idle=size, name=f"synergy-{5 * size}")
         for size in (6, 12, 24)
     },
+    **{
+        f"valley-{9 * size // 2}": partial(
+            ValleyTask, group_size=size, n_extra=size // 2, name=f"valley-{9 * size // 2}"
+        )
+        for size in (8, 16, 32)
+    },
 }
 """Registry names -> task factories; ``bimanual-<n>`` for any n >= 2 is accepted too, and
 ``gym:<env id>`` / ``gym-state:<env id>`` for a gymnasium environment with time or state features. ``synergy``
 has 4 groups of 3 relevant dimensions and 4 idle ones (D = 16); ``synergy-<D>`` has 4 groups of D/5
-and D/5 idle ones. ``humanoid-small-feet`` is the leg lift as its first versions had it (22 x 10 cm
-soles, 8 time features, 1 rad per unit, a 1 s hold), on which no method lifts the leg and stays up."""
+and D/5 idle ones. ``valley-<D>`` (36, 72, 144) has 4 groups of 2D/9 dimensions and one of D/9, 2
+synergies and a valley 30 times steeper across than along. ``humanoid-small-feet`` is the leg lift
+as its first versions had it (22 x 10 cm soles, 8 time features, 1 rad per unit, a 1 s hold), on
+which no method lifts the leg and stays up."""
 
 
 TASK_FORMS: dict[str, str] = {
@@ -94,6 +103,7 @@ __all__ = [
     "Rollouts",
     "SynergyTask",
     "Task",
+    "ValleyTask",
     "grouping_of",
     "make_task",
 ]

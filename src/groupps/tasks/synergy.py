@@ -24,6 +24,7 @@ Difficulty knobs: the dimension (``n_groups``, ``group_size``, ``n_idle``), the 
 
 from __future__ import annotations
 
+from abc import abstractmethod
 from collections.abc import Sequence
 
 import numpy as np
@@ -43,7 +44,82 @@ def default_patterns(n_groups: int, n_factors: int) -> tuple[tuple[int, ...], ..
     return tuple(tuple(sorted({k % n_groups, (k + 1) % n_groups})) for k in range(n_factors))
 
 
-class SynergyTask(Task):
+def synergy_features() -> Array:
+    """The synergy task's time features: 11 normalised Gaussian bases over 25 steps, shape (25, 11)."""
+    return gaussian_time_features(25, np.arange(-3.0, 28.0, 3.0), 3.0)
+
+
+def check_patterns(patterns: Sequence[Sequence[int]] | None, n_groups: int) -> tuple[tuple[int, ...], ...]:
+    """The groups each factor is active in, as tuples (default :func:`default_patterns` with 2
+    factors); ``ValueError`` for an empty pattern or a group index outside 0..n_groups - 1."""
+    checked = tuple(
+        tuple(int(m) for m in p)
+        for p in (patterns if patterns is not None else default_patterns(n_groups, 2))
+    )
+    if not checked or any(not p or min(p) < 0 or max(p) >= n_groups for p in checked):
+        raise ValueError(f"patterns must be non-empty lists of group indices in 0..{n_groups - 1}")
+    return checked
+
+
+def group_synergies(
+    groups: Sequence[Sequence[int]], patterns: Sequence[Sequence[int]], rows: int, rng: np.random.Generator
+) -> Array:
+    """W*, shape (rows, factors): factor k has N(0, 1) entries in the groups of ``patterns[k]`` (drawn
+    factor by factor, group by group) and zeros elsewhere, its column scaled to unit norm."""
+    w = np.zeros((rows, len(patterns)))
+    for k, pattern in enumerate(patterns):
+        for m in pattern:
+            w[list(groups[m]), k] = rng.standard_normal(len(groups[m]))
+    return w / np.linalg.norm(w, axis=0)
+
+
+class PlantedSynergyTask(Task):
+    """A task whose optimum is planted in the span of known group-sparse synergies ``W*``: the
+    return ``exp(-sharpness E(K))`` of a relative error E that is 0 at the optimum and 1 at zero,
+    times a mean-preserving log-normal factor with ``noise``; the metric is E of the mean policy.
+    Subclasses set ``sharpness``, ``noise`` and ``rng`` (:meth:`_set_return_shape`), ``n_groups``,
+    ``patterns`` (the groups each synergy is active in), ``synergies`` (W*, with a row per
+    dimension that counts) and ``optimum``, and define :meth:`relative_error`."""
+
+    metric = "relative_error"
+    rng: np.random.Generator
+    default_grouping = "true"
+    sharpness: float
+    noise: float
+    n_groups: int
+    patterns: tuple[tuple[int, ...], ...]
+    synergies: Array
+    optimum: Array
+
+    def _set_return_shape(
+        self, sharpness: float, noise: float, seed: int | np.random.SeedSequence | None
+    ) -> None:
+        """Check and set ``sharpness`` and ``noise``, and seed the noise's generator."""
+        check_positive("sharpness", sharpness)
+        if not (np.isfinite(noise) and noise >= 0):
+            raise ValueError(f"noise must be finite and >= 0, got {noise}")
+        self.sharpness, self.noise = float(sharpness), float(noise)
+        self.rng = np.random.default_rng(seed)
+
+    @abstractmethod
+    def relative_error(self, controllers: Array) -> Array:
+        """E(K) of controllers (H, D, p), shape (H,)."""
+
+    def returns(self, controllers: Array) -> Array:
+        """Returns exp(-sharpness E(K)), times the log-normal noise if any, shape (H,)."""
+        returns = np.exp(-self.sharpness * self.relative_error(controllers))
+        if self.noise > 0:
+            eps = self.rng.standard_normal(returns.shape)
+            returns = returns * np.exp(self.noise * eps - self.noise**2 / 2)
+        return returns
+
+    def evaluate(self, controller: Array) -> dict[str, float]:
+        """The noise-free relative error and return of one controller (D, p)."""
+        error = float(self.relative_error(np.asarray(controller, dtype=np.float64)[None])[0])
+        return {"relative_error": error, "return": float(np.exp(-self.sharpness * error))}
+
+
+class SynergyTask(PlantedSynergyTask):
     """The controlled synergy task (see the module's documentation).
 
     Parameters
@@ -57,10 +133,6 @@ class SynergyTask(Task):
     seed : seeds the return noise
     name : registry name
     """
-
-    metric = "relative_error"
-    rng: np.random.Generator
-    default_grouping = "true"
 
     def __init__(
         self,
@@ -78,25 +150,17 @@ class SynergyTask(Task):
         check_integer("n_groups", n_groups)
         check_integer("group_size", group_size)
         check_integer("n_idle", n_idle, minimum=0)
-        check_positive("sharpness", sharpness)
-        if not (np.isfinite(noise) and noise >= 0):
-            raise ValueError(f"noise must be finite and >= 0, got {noise}")
-        self.patterns = tuple(
-            tuple(int(m) for m in p)
-            for p in (patterns if patterns is not None else default_patterns(n_groups, 2))
-        )
-        if not self.patterns or any(not p or min(p) < 0 or max(p) >= n_groups for p in self.patterns):
-            raise ValueError(f"patterns must be non-empty lists of group indices in 0..{n_groups - 1}")
+        self._set_return_shape(sharpness, noise, seed)
+        self.patterns = check_patterns(patterns, n_groups)
         self.name = name
         self.n_groups, self.group_size, self.n_idle = int(n_groups), int(group_size), int(n_idle)
-        self.sharpness, self.noise = float(sharpness), float(noise)
         relevant = self.n_groups * self.group_size
         self.action_dim = relevant + self.n_idle
         self.joint_names = tuple(
             [f"g{m + 1}.{i + 1}" for m in range(self.n_groups) for i in range(self.group_size)]
             + [f"idle.{i + 1}" for i in range(self.n_idle)]
         )
-        self.features: Array = gaussian_time_features(25, np.arange(-3.0, 28.0, 3.0), 3.0)
+        self.features: Array = synergy_features()
         groups = [list(range(m * self.group_size, (m + 1) * self.group_size)) for m in range(self.n_groups)]
         idle = [list(range(relevant, self.action_dim))] if self.n_idle else []
         self.groupings = {
@@ -104,11 +168,7 @@ class SynergyTask(Task):
             "one": Grouping.from_lists([list(range(self.action_dim))], "one"),
         }
         structure = np.random.default_rng(structure_seed)
-        w = np.zeros((relevant, len(self.patterns)))
-        for k, pattern in enumerate(self.patterns):
-            for m in pattern:
-                w[groups[m], k] = structure.standard_normal(self.group_size)
-        self.synergies: Array = w / np.linalg.norm(w, axis=0)
+        self.synergies: Array = group_synergies(groups, self.patterns, relevant, structure)
         """W*, shape (relevant dimensions, factors): unit-norm columns."""
         optimum = self.synergies @ structure.standard_normal((len(self.patterns), self.features.shape[1]))
         scale = np.sqrt(np.mean((self.features @ optimum.T) ** 2))
@@ -116,26 +176,12 @@ class SynergyTask(Task):
         """K*, shape (D, p); its idle rows (zero here) do not matter."""
         self._relevant = relevant
         self._norm = float(np.sum((self.features @ self.optimum[:relevant].T) ** 2))
-        self.rng = np.random.default_rng(seed)
 
     def relative_error(self, controllers: Array) -> Array:
         """E(K) of controllers (H, D, p), shape (H,)."""
         k = as_controllers(controllers, self.optimum.shape)
         diff = (k - self.optimum)[:, : self._relevant]
         return np.sum(np.einsum("hdp,tp->htd", diff, self.features) ** 2, axis=(1, 2)) / self._norm
-
-    def returns(self, controllers: Array) -> Array:
-        """Returns exp(-sharpness E(K)), times the log-normal noise if any, shape (H,)."""
-        returns = np.exp(-self.sharpness * self.relative_error(controllers))
-        if self.noise > 0:
-            eps = self.rng.standard_normal(returns.shape)
-            returns = returns * np.exp(self.noise * eps - self.noise**2 / 2)
-        return returns
-
-    def evaluate(self, controller: Array) -> dict[str, float]:
-        """The noise-free relative error and return of one controller (D, p)."""
-        error = float(self.relative_error(np.asarray(controller, dtype=np.float64)[None])[0])
-        return {"relative_error": error, "return": float(np.exp(-self.sharpness * error))}
 
 
 def subspace_angles_deg(synergies: Array, w: Array) -> Array:
