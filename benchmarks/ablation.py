@@ -1,9 +1,10 @@
-"""GrouPS's options side by side with its classic profile (the default up to 0.3.0) and CMA-ES, on
-three tasks (run on demand).
+"""GrouPS's options side by side with a reference profile and the CMA-ES family, on three tasks (run
+on demand).
 
-Two studies, each ten seeds, 100 iterations, 30 rollouts (best 15) on the Fig. 4 task (``bimanual``,
+Four studies, each ten seeds, 100 iterations, 30 rollouts (best 15) on the Fig. 4 task (``bimanual``,
 four groups), ``bimanual-25`` (four groups) and ``synergy-30`` (the true grouping), or on the tasks
-that ``--tasks`` names (``synergy-60`` and ``synergy-120`` too, written to files named after them);
+that ``--tasks`` names (``synergy-60``, ``synergy-120`` and the valley family too, written to files
+named after them);
 each run is built by :class:`groupps.experiments.runner.RunSpec`, so its numbers are those of
 ``groupps run``:
 
@@ -17,10 +18,16 @@ each run is built by :class:`groupps.experiments.runner.RunSpec`, so its numbers
   levers); CMA-ES and VkD-CMA-ES with and without mirrored sampling;
 - ``latent-dim``: the ``memory``, ``unmirrored`` and ``default`` profiles with K = 1, 2, 6 (the
   profiles') and 12 factors, ``memory`` with 6 and the rotation step, which lets the ARD prune
-  factors, and the default with K grown from 1 while every factor is active (``max_latent_dim``).
+  factors, and the default with K grown from 1 while every factor is active (``max_latent_dim``);
+- ``progress``: the default against itself with the priors in absolute units (as before
+  ``relative_priors``), with each lever of the ``progress`` profile alone (M started at the kept
+  mean, the memory around the previous M, the evolution path in the memory) and all three (the
+  ``progress`` profile, also with K = 2), PePPEr's default and ``progress``, and the CMA-ES family
+  with and without mirrored sampling (``docs/valley.md``).
 
 Writes one row per run to ``benchmarks/results/ablation-<study>.csv``, the summary table (mean ±
-std over seeds, Welch's p against GrouPS's classic profile) to ``ablation-<study>.md`` and the final values
+std over seeds, Welch's p against the study's first method: GrouPS's classic profile, or the default
+for ``progress``) to ``ablation-<study>.md`` and the final values
 alone, one column per task (the README's table), to ``ablation-<study>-final.md``; ``--tables``
 writes the two tables from the CSV file without running anything:
 
@@ -55,8 +62,7 @@ from groupps.algorithms.vb import fit_group_factor_analysis
 from groupps.experiments import store
 from groupps.experiments.backends import one_blas_thread
 from groupps.experiments.runner import NO_GROUPING, RunSpec
-from groupps.tasks import SynergyTask
-from groupps.tasks.synergy import subspace_angles_deg
+from groupps.tasks.synergy import PlantedSynergyTask, subspace_angles_deg
 
 RESULTS = Path(__file__).parent / "results"
 TASKS = (
@@ -65,6 +71,9 @@ TASKS = (
     ("synergy-30", "true"),
     ("synergy-60", "true"),
     ("synergy-120", "true"),
+    ("valley-36", "true"),
+    ("valley-72", "true"),
+    ("valley-144", "true"),
 )
 DEFAULT_TASKS = ("bimanual", "bimanual-25", "synergy-30")
 """The tasks a study runs unless ``--tasks`` names others (whose results go to files of their own)."""
@@ -126,8 +135,25 @@ STUDIES: dict[str, tuple[Method, ...]] = {
         ),
         CMAES,
     ),
+    "progress": (
+        ("GrouPS default", "groups", "default", {}),
+        ("GrouPS default, absolute priors (before)", "groups", "default", {"relative_priors": False}),
+        ("GrouPS default + M started at the kept mean", "groups", "default", {"mean_start": "kept"}),
+        ("GrouPS default + memory around the previous M", "groups", "default", {"memory_centre": "previous"}),
+        ("GrouPS default + evolution path in the memory", "groups", "default", {"path_weight": 0.2}),
+        ("GrouPS progress: all three", "groups", "progress", {}),
+        ("GrouPS progress, K = 2", "groups", "progress", {"latent_dim": 2}),
+        ("PePPEr default", "pepper", "default", {}),
+        ("PePPEr progress", "pepper", "progress", {}),
+        CMAES,
+        ("CMA-ES + mirrored sampling", "cmaes", "mirrored", {}),
+        ("sep-CMA-ES", "sepcma", "default", {}),
+        ("sep-CMA-ES + mirrored sampling", "sepcma", "mirrored", {}),
+        ("VkD-CMA-ES", "vkdcma", "default", {}),
+        ("VkD-CMA-ES + mirrored sampling", "vkdcma", "mirrored", {}),
+    ),
 }
-REFERENCE = "GrouPS (classic)"
+"""Each study's methods; its first is the reference of its p-values."""
 
 
 def warm_up() -> None:
@@ -195,23 +221,24 @@ def one_run(job: tuple[str, str, str, str, str, dict[str, object], int, int]) ->
     if algorithm in ("groups", "pepper"):
         row["latent_dim"] = opt.latent_dim
         row["sigma"] = opt.sigma
-        if isinstance(task, SynergyTask):
+        if isinstance(task, PlantedSynergyTask):
             row["angle_deg"] = float(subspace_angles_deg(task.synergies, opt.w).max())
     if algorithm == "groups":  # PePPEr's EM has no ARD precisions
         row["effective_k"] = effective_latent_dim(opt.alpha)
-        if isinstance(task, SynergyTask):
+        if isinstance(task, PlantedSynergyTask):
             active = factor_activity(opt.alpha)[: task.n_groups]
             found = sorted(tuple(int(m) for m in np.flatnonzero(col)) for col in active.T if col.any())
             row["activity_match"] = int(found == sorted(task.patterns))
-    elif algorithm == "cmaes" and isinstance(task, SynergyTask):
+    elif algorithm == "cmaes" and isinstance(task, PlantedSynergyTask):
         row["angle_deg"] = float(subspace_angles_deg(task.synergies, action_covariance_factor(opt)).max())
     return row
 
 
 def table(rows: list[dict[str, object]], methods: tuple[Method, ...], iterations: int = 100) -> str:
-    """The markdown summary of the per-run rows."""
+    """The markdown summary of the per-run rows, p against the study's first method."""
+    reference_label = methods[0][0]
     lines = [
-        f"| task | method | iter 25 | iter 50 | iter {iterations} | p vs GrouPS (classic) "
+        f"| task | method | iter 25 | iter 50 | iter {iterations} | p vs {reference_label} "
         "| sweeps per update | final K | effective K | final sigma | angle (deg) | activity match "
         "| ms per tell |",
         "|---|---|---|---|---|---|---|---|---|---|---|---|---|",
@@ -224,13 +251,14 @@ def table(rows: list[dict[str, object]], methods: tuple[Method, ...], iterations
         mine = [r for r in rows if r["task"] == task_name]
         if not mine:
             continue
-        reference = [float(r["final"]) for r in mine if r["method"] == REFERENCE]
+        reference = [float(r["final"]) for r in mine if r["method"] == reference_label]
         for label, *_ in methods:
             runs = [r for r in mine if r["method"] == label]
             if not runs:
                 continue
             final = [float(r["final"]) for r in runs]
-            p = "" if label == REFERENCE else f"{ttest_ind(final, reference, equal_var=False).pvalue:.2g}"
+            p = ttest_ind(final, reference, equal_var=False).pvalue if label != reference_label else ""
+            p = p if p == "" else f"{p:.2g}"
 
             def optional(column: str, runs: list[dict[str, object]] = runs) -> str:
                 values = [float(r[column]) for r in runs if r[column] != ""]
@@ -250,7 +278,8 @@ def table(rows: list[dict[str, object]], methods: tuple[Method, ...], iterations
 
 def final_table(rows: list[dict[str, object]], methods: tuple[Method, ...]) -> str:
     """The final values alone: one row per method, one column per task (mean ± std over seeds,
-    Welch's p against GrouPS's classic profile), the best mean of each column in bold."""
+    Welch's p against the study's first method), the best mean of each column in bold."""
+    reference_label = methods[0][0]
     tasks = [t for t, _ in TASKS if any(r["task"] == t for r in rows)]
     finals = {
         (task, label): [float(r["final"]) for r in rows if r["task"] == task and r["method"] == label]  # type: ignore[arg-type]
@@ -262,13 +291,13 @@ def final_table(rows: list[dict[str, object]], methods: tuple[Method, ...]) -> s
     for label, *_ in methods:
         cells = []
         for task in tasks:
-            final, reference = finals[(task, label)], finals[(task, REFERENCE)]
+            final, reference = finals[(task, label)], finals[(task, reference_label)]
             if not final:
                 cells.append("")
                 continue
             cell = f"{np.mean(final):.3g} ± {np.std(final):.2g}"
             cell = f"**{cell}**" if np.mean(final) == best[task] else cell
-            if label != REFERENCE:
+            if label != reference_label:
                 cell += f" (p = {ttest_ind(final, reference, equal_var=False).pvalue:.2g})"
             cells.append(cell)
         if any(cells):

@@ -20,6 +20,7 @@ _PUBLIC = {
     "Rollouts": "groupps.tasks",
     "SynergyTask": "groupps.tasks",
     "Task": "groupps.tasks",
+    "ValleyTask": "groupps.tasks",
     "fit_group_factor_analysis": "groupps.algorithms.vb",
     "gaussian_time_features": "groupps.features",
     "make_task": "groupps.tasks",
@@ -38,6 +39,7 @@ if TYPE_CHECKING:  # the same names, for type checkers and editors
     from groupps.tasks import Rollouts as Rollouts
     from groupps.tasks import SynergyTask as SynergyTask
     from groupps.tasks import Task as Task
+    from groupps.tasks import ValleyTask as ValleyTask
     from groupps.tasks import make_task as make_task
 
 

@@ -36,7 +36,7 @@ def test_reproduce_fig4_at_a_tiny_size_writes_every_file(tmp_path):
     assert (out / "fig4.pdf").read_bytes()[:5] == b"%PDF-"
 
 
-@pytest.mark.parametrize("name", ["fig4", "scaling"])
+@pytest.mark.parametrize("name", ["fig4", "scaling", "valley"])
 def test_zero_seeds_is_an_error_not_the_default(tmp_path, capsys, name):
     assert main(["reproduce", name, "--seeds", "0", "--out", str(tmp_path / "x")]) == 2
     assert "seeds must be an integer >= 1, got 0" in capsys.readouterr().err

@@ -17,3 +17,17 @@ def test_scaling_at_a_tiny_size_writes_every_file(tmp_path):
     )
     for name in ("scaling.png", "scaling.pdf", "synergy-60/results.csv", "synergy-60/synergy-60.png"):
         assert (tmp_path / name).stat().st_size > 0
+
+
+def test_reproduce_valley_at_a_tiny_size_writes_its_study_with_the_angles(tmp_path, capsys):
+    from groupps.cli import main
+
+    out = tmp_path / "valley"
+    args = ["reproduce", "valley", "--seeds", "1", "--iterations", "2", "--workers", "1", "--out", str(out)]
+    assert main(args) == 0
+    assert "wrote summary.csv, valley.png and valley.pdf" in " ".join(capsys.readouterr().err.split())
+    summary = read_csv(out / "summary.csv")
+    assert [s["task"] for s in summary][::7] == ["valley-36", "valley-72"]
+    assert all(0 <= float(s["angle_deg"]) <= 90 for s in summary if s["algorithm"] == "groups")
+    for name in ("valley.png", "valley.pdf", "valley-36/valley-36.png"):
+        assert (out / name).stat().st_size > 0

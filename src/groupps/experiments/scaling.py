@@ -1,5 +1,8 @@
 """Where latent synergies should pay off: the same methods on task families of growing dimension.
 
+``groupps reproduce valley --out DIR`` runs the same comparison on the valley family (``valley-36``
+and ``valley-72``, ``docs/valley.md``), where the exploration that pays lies in GrouPS's model class.
+
 ``groupps reproduce scaling --out DIR`` runs, on every task of the bimanual family (6, 12, 25, 50
 links per arm) and of the synergy family (D = 16, 30, 60, 120), GrouPS with the task's matching
 grouping and with one group, PePPEr, PoWER, CMA-ES, sep-CMA-ES and VkD-CMA-ES, all with the same
@@ -37,9 +40,11 @@ if TYPE_CHECKING:  # matplotlib is imported where a figure is drawn
 FAMILIES: dict[str, tuple[tuple[str, ...], str]] = {
     "bimanual": (("bimanual", "bimanual-12", "bimanual-25", "bimanual-50"), "four"),
     "synergy": (("synergy", "synergy-30", "synergy-60", "synergy-120"), "true"),
-    "valley": (("valley-36", "valley-72", "valley-144"), "true"),
+    "valley": (("valley-36", "valley-72"), "true"),
 }
-"""Family -> (its tasks, the grouping that matches their structure)."""
+"""Family -> (its tasks, the grouping that matches their structure). ``valley-144`` is left out of
+its family's study: full CMA-ES takes 1.5 s an iteration there on 2 cores (its covariance has 1584^2
+entries), so it is measured with the cheaper peers in ``benchmarks/ablation.py progress``."""
 
 STUDIES: dict[str, tuple[str, ...]] = {"scaling": ("bimanual", "synergy"), "valley": ("valley",)}
 """The ``reproduce`` studies built on these families: ``scaling`` (the many-joints study) and
