@@ -15,6 +15,7 @@ nav:
       - Fig. 4 and the defaults: fig4.md
       - Do the groups matter?: groups.md
       - Many joints: many-joints.md
+      - When does the latent space pay off?: valley.md
       - The factor model in the search: factor-model-study.md
       - Exploration: exploration.md
       - State features: state-features.md

@@ -21,9 +21,9 @@ each run is built by :class:`groupps.experiments.runner.RunSpec`, so its numbers
   factors, and the default with K grown from 1 while every factor is active (``max_latent_dim``);
 - ``progress``: the default against itself with the priors in absolute units (as before
   ``relative_priors``), with each lever of the ``progress`` profile alone (M started at the kept
-  mean, the memory around the previous M, the evolution path in the memory) and all three (the
-  ``progress`` profile, also with K = 2), PePPEr's default and ``progress``, and the CMA-ES family
-  with and without mirrored sampling (``docs/valley.md``).
+  mean, the memory around the previous M, the evolution path in the memory), the first and the last
+  together (the ``progress`` profile, also with K = 2) and all three, PePPEr's default and
+  ``progress``, and the CMA-ES family with and without mirrored sampling (``docs/valley.md``).
 
 Writes one row per run to ``benchmarks/results/ablation-<study>.csv``, the summary table (mean ±
 std over seeds, Welch's p against the study's first method: GrouPS's classic profile, or the default
@@ -141,7 +141,13 @@ STUDIES: dict[str, tuple[Method, ...]] = {
         ("GrouPS default + M started at the kept mean", "groups", "default", {"mean_start": "kept"}),
         ("GrouPS default + memory around the previous M", "groups", "default", {"memory_centre": "previous"}),
         ("GrouPS default + evolution path in the memory", "groups", "default", {"path_weight": 0.2}),
-        ("GrouPS progress: all three", "groups", "progress", {}),
+        ("GrouPS progress: M at the kept mean + path", "groups", "progress", {}),
+        (
+            "GrouPS progress + memory around the previous M",
+            "groups",
+            "progress",
+            {"memory_centre": "previous"},
+        ),
         ("GrouPS progress, K = 2", "groups", "progress", {"latent_dim": 2}),
         ("PePPEr default", "pepper", "default", {}),
         ("PePPEr progress", "pepper", "progress", {}),

@@ -27,6 +27,7 @@ def told(opt, iterations):
 def test_the_path_and_its_share_of_the_memory_match_a_computation_by_hand():
     # no mirrors and no step-size control: the shift is M_new - M_old and mu_eff that of the weights
     settings = {"mirrored": False, "step_size": "none", "path_weight": 0.3, "path_rate": 0.2}
+    settings["memory_centre"] = "previous"  # the steps around the M that drew them, as below
     opt = GrouPS(PHI, GROUPS, profile("progress"), seed=2, latent_dim=2, **settings)
     told(opt, 2)
     path, memory, m_old = opt._path.copy(), opt._memory, opt.mean

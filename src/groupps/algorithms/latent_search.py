@@ -158,10 +158,11 @@ CLASSIC_EXPLORATION: dict[str, Any] = {
 """The exploration levers turned off: the settings that make the default of a latent search's
 config the paper's search, as up to 0.3.0 (the ``classic`` profiles of GrouPS and PePPEr)."""
 
-PROGRESS: dict[str, Any] = {"mean_start": "kept", "memory_centre": "previous", "path_weight": 0.2}
+PROGRESS: dict[str, Any] = {"mean_start": "kept", "path_weight": 0.2}
 """The levers that let the latent space learn the direction of progress (``docs/valley.md``): M
-started at the kept rollouts' mean, the memory centred on the M that drew them, and the evolution
-path in the memory (the ``progress`` profiles of GrouPS and PePPEr)."""
+started at the kept rollouts' mean and the evolution path in the memory (the ``progress`` profiles
+of GrouPS and PePPEr). The memory around the previous M (``memory_centre="previous"``) is not among
+them: with the other two it ended ``valley-72`` at 0.572 against their 0.274."""
 
 
 class LatentSearch(Optimizer):
