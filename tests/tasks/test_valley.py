@@ -30,9 +30,9 @@ def test_valley_optimum_lies_in_the_group_sparse_span_of_the_synergies():
     np.testing.assert_allclose(np.sqrt(np.mean((task.features @ task.optimum.T) ** 2)), 1.0)
 
 
-@pytest.mark.parametrize("features", ["orthonormal", "gaussian"])
-def test_valley_cost_is_the_kronecker_quadratic_form(features):
-    task = ValleyTask(condition=30.0, features=features)
+@pytest.mark.parametrize("basis", ["orthonormal", "gaussian"])
+def test_valley_cost_is_the_kronecker_quadratic_form(basis):
+    task = ValleyTask(condition=30.0, basis=basis)
     rng = np.random.default_rng(0)
     k = task.optimum + rng.standard_normal((3, 36, 11))
     basis = np.linalg.qr(task.synergies)[0]
@@ -73,7 +73,9 @@ def test_valley_family_sizes_and_bad_options():
     assert make_task("valley-72").groupings["true"].groups[-1] == tuple(range(64, 72))
     with pytest.raises(ValueError, match="condition"):
         ValleyTask(condition=0.0)
-    with pytest.raises(ValueError, match="features"):
-        ValleyTask(features="fourier")
+    with pytest.raises(ValueError, match="basis"):
+        ValleyTask(basis="fourier")
+    # the knobs are task options of the registered names
+    assert make_task("valley-36", {"basis": "gaussian", "condition": 100}).condition == 100.0
     with pytest.raises(ValueError, match="noise"):
         ValleyTask(noise=-0.1)

@@ -14,11 +14,11 @@ with the optimum ``K* = W* C*`` inside the valley (``C*`` drawn once from ``stru
 rows scaled so that ``K* phi_t`` has a root-mean-square of one over steps and dimensions). E(0) = 1
 and E(K*) = 0; with ``noise`` the return is multiplied by a mean-preserving log-normal factor.
 
-With the ``orthonormal`` features (the cosine basis, ``phi^T phi = T I``) the cost's Hessian is
+With the ``orthonormal`` basis (the cosine features, ``phi^T phi = T I``) the cost's Hessian is
 proportional to ``I_p ⊗ A``, and the exploration that matches it, its inverse, is
 ``A^{-1} = P + P_perp / condition``: a factor model ``(W W^T + diag(1/tau)) ⊗ I_p`` with W spanning
 ``W*`` (sparse by group) and one noise variance for every group holds it exactly. With the
-``gaussian`` features (the synergy task's), the Hessian is ``phi^T phi ⊗ A`` and the time features
+``gaussian`` basis (the synergy task's features), the Hessian is ``phi^T phi ⊗ A`` and the time features
 add their own conditioning.
 
 The exploration scale (:attr:`~groupps.tasks.base.Task.exploration_scale`) is chosen as the
@@ -43,8 +43,9 @@ from groupps.tasks.synergy import PlantedSynergyTask, check_patterns, group_syne
 
 Array = NDArray[np.float64]
 
-FEATURES = ("orthonormal", "gaussian")
-"""The valley task's feature choices."""
+BASES = ("orthonormal", "gaussian")
+"""The valley task's choices of time features (``basis``; ``features`` is the name the task
+registry keeps for a task's kind of features)."""
 
 
 def cosine_features(n_steps: int, n_features: int) -> Array:
@@ -80,8 +81,8 @@ class ValleyTask(PlantedSynergyTask):
         direction outside the valley
     patterns : the groups each factor is active in; default factor k in groups k and k + 1, 2 factors
     condition : the curvature across the valley relative to along it (1: an isotropic bowl)
-    features : ``"orthonormal"`` (the cosine basis, 11 over 25 steps) or ``"gaussian"`` (the synergy
-        task's 11 normalised Gaussian bases)
+    basis : the time features, ``"orthonormal"`` (the cosine basis, 11 over 25 steps) or
+        ``"gaussian"`` (the synergy task's 11 normalised Gaussian bases)
     sharpness : R(0) = exp(-sharpness)
     noise : standard deviation of the log-normal return noise
     structure_seed : seeds W* and C*
@@ -97,7 +98,7 @@ class ValleyTask(PlantedSynergyTask):
         patterns: Sequence[Sequence[int]] | None = None,
         *,
         condition: float = 30.0,
-        features: str = "orthonormal",
+        basis: str = "orthonormal",
         sharpness: float = 3.0,
         noise: float = 0.0,
         structure_seed: int = 20160212,
@@ -108,20 +109,20 @@ class ValleyTask(PlantedSynergyTask):
         check_integer("group_size", group_size)
         check_integer("n_extra", n_extra, minimum=0)
         check_positive("condition", condition)
-        check_choice("features", features, FEATURES)
+        check_choice("basis", basis, BASES)
         self._set_return_shape(sharpness, noise, seed)
         self.patterns = check_patterns(patterns, n_groups)
         self.name = name
         self.n_groups, self.group_size, self.n_extra = int(n_groups), int(group_size), int(n_extra)
         self.condition = float(condition)
-        self.feature_kind = features
+        self.basis = basis
         self.action_dim = self.n_groups * self.group_size + self.n_extra
         d = self.action_dim
         self.joint_names = tuple(
             [f"g{m + 1}.{i + 1}" for m in range(self.n_groups) for i in range(self.group_size)]
             + [f"extra.{i + 1}" for i in range(self.n_extra)]
         )
-        self.features: Array = cosine_features(25, 11) if features == "orthonormal" else synergy_features()
+        self.features: Array = cosine_features(25, 11) if basis == "orthonormal" else synergy_features()
         size = self.group_size
         groups = [list(range(m * size, (m + 1) * size)) for m in range(self.n_groups)]
         extra = [list(range(d - self.n_extra, d))] if self.n_extra else []
@@ -132,8 +133,8 @@ class ValleyTask(PlantedSynergyTask):
         structure = np.random.default_rng(structure_seed)
         self.synergies: Array = group_synergies(groups, self.patterns, d, structure)
         """W*, shape (D, factors): unit-norm columns, zero outside their groups."""
-        basis = np.linalg.qr(self.synergies)[0]
-        self.metric_matrix: Array = self.condition * np.eye(d) - (self.condition - 1.0) * basis @ basis.T
+        span = np.linalg.qr(self.synergies)[0]  # orthonormal columns spanning W*
+        self.metric_matrix: Array = self.condition * np.eye(d) - (self.condition - 1.0) * span @ span.T
         """A = P + condition (I - P), shape (D, D)."""
         optimum = self.synergies @ structure.standard_normal((len(self.patterns), self.features.shape[1]))
         self.optimum: Array = optimum / np.sqrt(np.mean((self.features @ optimum.T) ** 2))
