@@ -247,8 +247,12 @@ class LatentSearch(Optimizer):
         if self.sigma != 1.0:
             k = self.m + (k - self.m) / self.sigma
         data = self._data(k, index, weights, features)
-        kept_mean = np.tensordot(weights / weights.sum(), k[index], axes=1)
-        post = self._fit(data, kept_mean if self.config.mean_start == "kept" else self.m)
+        start = (
+            np.tensordot(weights / weights.sum(), k[index], axes=1)  # the kept rollouts' mean
+            if self.config.mean_start == "kept"
+            else self.m
+        )
+        post = self._fit(data, start)
         self.posterior = post
         previous, shift, sigma = self.m, post.m_mean - self.m, self.sigma  # the shift in units of sigma
         if self.step_size is not None or self._path is not None:
