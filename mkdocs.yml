@@ -10,6 +10,7 @@ theme:
 nav:
   - Getting started: index.md
   - Your own robot: your-own-robot.md
+  - See and compare your sweeps: seeing-sweeps.md
   - The model: model.md
   - Studies:
       - Fig. 4 and the defaults: fig4.md

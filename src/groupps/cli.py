@@ -16,6 +16,7 @@ from pathlib import Path
 from typing import Any
 
 from rich.console import Console
+from rich.markup import escape
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeRemainingColumn
 from rich.table import Table
 
@@ -32,11 +33,13 @@ from groupps.experiments.factors import (
     group_members,
     shared_fraction,
 )
-from groupps.experiments.figures import save_figure, synergy_figure
+from groupps.experiments.figures import BANDS, save_figure, sweep_figure, synergy_figure, write_figure
 from groupps.experiments.locomotion import ARS_TABLE_1, DEFAULT_ENVIRONMENTS, locomotion
 from groupps.experiments.locomotion import check as check_locomotion
+from groupps.experiments.metrics import better
 from groupps.experiments.profiles import profile_for
 from groupps.experiments.reproduce import EXPERIMENTS, experiment, reproduce, specs
+from groupps.experiments.results import X_AXES, comparison, read_curves, reference_lines
 from groupps.experiments.runner import NO_GROUPING, FailedRuns, RunSpec, check_sweep, load_run, run_sweep
 from groupps.experiments.scaling import STUDIES, all_specs, experiments, scaling
 from groupps.experiments.stopping import Interrupted, stop_on_signals
@@ -45,6 +48,8 @@ from groupps.tasks import TASK_FORMS, TASKS, BimanualReaching, make_task
 from groupps.weighting import KEEP, POPULATION_SIZE
 
 DEFAULT_ITERATIONS = 100
+CURVES_FIGURE = "learning_curves.png"
+"""The figure ``groupps run`` draws in its output folder, and ``groupps plot`` by default."""
 
 
 class _HelpWithDefaults(argparse.ArgumentDefaultsHelpFormatter):
@@ -114,7 +119,28 @@ def _parser() -> argparse.ArgumentParser:
     parser.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
     commands = parser.add_subparsers(dest="command", required=True)
     command = partial(commands.add_parser, formatter_class=_HelpWithDefaults)
-    run = command("run", help="run an algorithm on a task over several seeds")
+    _add_run(command("run", help="run an algorithm on a task over several seeds"))
+    _add_reproduce(command("reproduce", help="reproduce one of the paper's experiments"))
+    _add_plot(command("plot", help="learning curves of any sweeps, finished or not"))
+    _add_compare(command("compare", help="compare the methods of any sweeps: a table with tests"))
+    inspect = command("inspect", help="the synergies of a finished GrouPS run")
+    inspect.add_argument("run", type=Path, help="a run folder, for example OUT/runs/groups-four-seed0")
+    inspect.add_argument(
+        "--threshold",
+        type=float,
+        default=DEFAULT_THRESHOLD,
+        help="a factor is active in a group when its prior std E[alpha]^-1/2 is at least this fraction "
+        "of the largest",
+    )
+    animate = command("animate", help="the arms executing a finished run's mean policy")
+    animate.add_argument("run", type=Path, help="a run folder")
+    listing = command("list", help="what exists: the tasks or the algorithms, with their settings")
+    listing.add_argument("what", choices=("tasks", "algorithms"))
+    listing.add_argument("--json", action="store_true", help="print JSON to standard output, for scripts")
+    return parser
+
+
+def _add_run(run: argparse.ArgumentParser) -> None:
     run.add_argument(
         "--task",
         default="bimanual",
@@ -162,8 +188,15 @@ def _parser() -> argparse.ArgumentParser:
         "'groupps list algorithms' shows each algorithm's settings; VALUE as for --cma-option; "
         "repeat for several",
     )
+    run.add_argument(
+        "--no-plot",
+        action="store_true",
+        help=f"do not draw the learning curves (OUT/{CURVES_FIGURE}, as groupps plot OUT draws them)",
+    )
     _add_common(run)
-    rep = command("reproduce", help="reproduce one of the paper's experiments")
+
+
+def _add_reproduce(rep: argparse.ArgumentParser) -> None:
     rep.add_argument("name", help=f"one of: {', '.join([*EXPERIMENTS, *STUDIES])}, locomotion")
     rep.add_argument(
         "--environments",
@@ -173,21 +206,58 @@ def _parser() -> argparse.ArgumentParser:
         f"known: {', '.join(ARS_TABLE_1)})",
     )
     _add_common(rep)
-    inspect = command("inspect", help="the synergies of a finished GrouPS run")
-    inspect.add_argument("run", type=Path, help="a run folder, for example OUT/runs/groups-four-seed0")
-    inspect.add_argument(
-        "--threshold",
-        type=float,
-        default=DEFAULT_THRESHOLD,
-        help="a factor is active in a group when its prior std E[alpha]^-1/2 is at least this fraction "
-        "of the largest",
+
+
+def _add_sweeps(parser: argparse.ArgumentParser) -> None:
+    """The arguments ``plot`` and ``compare`` share: the folders and the metric."""
+    parser.add_argument(
+        "folders",
+        nargs="+",
+        type=Path,
+        metavar="DIR",
+        help="sweep folders (the --out of groupps run or reproduce, finished, running or interrupted); "
+        "a study's folder (reproduce scaling, valley, locomotion) stands for its tasks' folders",
     )
-    animate = command("animate", help="the arms executing a finished run's mean policy")
-    animate.add_argument("run", type=Path, help="a run folder")
-    listing = command("list", help="what exists: the tasks or the algorithms, with their settings")
-    listing.add_argument("what", choices=("tasks", "algorithms"))
-    listing.add_argument("--json", action="store_true", help="print JSON to standard output, for scripts")
-    return parser
+    parser.add_argument(
+        "--metric",
+        help="a metric the runs recorded, for example policy_return or exploration_rms "
+        "(default: each task's own, lower is better)",
+    )
+
+
+def _add_plot(plot: argparse.ArgumentParser) -> None:
+    _add_sweeps(plot)
+    plot.add_argument(
+        "--out",
+        type=Path,
+        help=f"the figure: .png, .pdf or .svg (default: {CURVES_FIGURE} in the first folder)",
+    )
+    plot.add_argument("--x", choices=X_AXES, default="iterations", help="what the x axis counts")
+    plot.add_argument(
+        "--band",
+        choices=BANDS,
+        default="bootstrap",
+        help="the band around the mean over seeds: its 95%% bootstrap interval, the interquartile "
+        "range of the seeds, or ± their std",
+    )
+    plot.add_argument("--log-y", action="store_true", help="a logarithmic y axis")
+
+
+def _add_compare(compare: argparse.ArgumentParser) -> None:
+    _add_sweeps(compare)
+    compare.add_argument(
+        "--at", type=int, help="the iteration compared (default: the last one every run reached)"
+    )
+    compare.add_argument(
+        "--reference",
+        help="the method the others are tested against: its label in the table, or ALGORITHM or "
+        "ALGORITHM-GROUPING (default: each task's first method)",
+    )
+    form = compare.add_mutually_exclusive_group()
+    form.add_argument("--json", action="store_true", help="print JSON to standard output, for scripts")
+    form.add_argument(
+        "--markdown", action="store_true", help="print Markdown tables, for a paper, an issue or docs"
+    )
 
 
 @contextmanager
@@ -210,7 +280,7 @@ def _print_summary(console: Console, summary: list[dict[str, Any]], metric: str)
         table.add_column(f"p vs {summary[0]['reference']}")
     for entry in summary:
         cells = [
-            f"{entry[mean_column(metric, i)]:.1f} ± {entry[std_column(metric, i)]:.1f}" for i in checkpoints
+            f"{_g(entry[mean_column(metric, i)])} ± {_g(entry[std_column(metric, i)])}" for i in checkpoints
         ]
         if has_p:
             p = entry[p_at]
@@ -265,6 +335,88 @@ def _run(args: argparse.Namespace, console: Console) -> None:
         )
     _print_summary(console, summarise(rows, task.metric), task.metric)
     console.print(f"wrote {args.out / 'results.csv'} and {len(runs)} run folders in {args.out / 'runs'}")
+    if not args.no_plot:
+        figure = write_figure(sweep_figure(read_curves([args.out])), args.out / CURVES_FIGURE)
+        console.print(
+            f"wrote {figure}: the learning curves (groupps plot and groupps compare take the folder too)"
+        )
+
+
+def _plot(args: argparse.Namespace, console: Console) -> None:
+    curves = read_curves(args.folders, args.metric)
+    if args.log_y and any((c.values <= 0).any() for c in curves):
+        raise ValueError(f"--log-y needs positive values, and {curves[0].metric} has values <= 0")
+    fig = sweep_figure(curves, x=args.x, band=args.band, log_y=args.log_y, lines=reference_lines(curves))
+    path = write_figure(fig, args.out or args.folders[0] / CURVES_FIGURE)
+    methods = len({c.label for c in curves})
+    console.print(f"wrote {path}: {methods} methods on {len({c.task for c in curves})} task(s)")
+
+
+COMPARE_COLUMNS = (
+    *("method", "seeds", "rollouts", "mean ± std", "median"),
+    *("p", "Holm", "d", "P(better)", "curve"),
+)
+COMPARE_NOTE = (
+    "p: Welch's t-test, two-sided; Holm: p corrected over the rows (Holm-Bonferroni); d: Cohen's d, "
+    "> 0 when better than the reference; P(better): chance that a seed's value is better than a "
+    "reference seed's; curve: mean of the metric over iterations 0 to the one compared"
+)
+
+
+def _compare(args: argparse.Namespace, console: Console) -> None:
+    if args.at is not None and args.at < 0:
+        raise ValueError(f"--at must be >= 0, got {args.at}")
+    curves = read_curves(args.folders, args.metric)
+    rows = comparison(curves, args.at, args.reference)
+    if args.json:
+        print(json.dumps([{k: _json_number(v) for k, v in row.items()} for row in rows], indent=2))
+        return
+    out = Console(width=max(Console().width, 150))  # standard output; no column folds
+    metric = curves[0].metric
+    for task in dict.fromkeys(r["task"] for r in rows):
+        mine = [r for r in rows if r["task"] == task]
+        title = (
+            f"{task}: {metric} at iteration {mine[0]['iteration']}, against {mine[0]['reference']} "
+            f"({better(metric)} is better)"
+        )
+        cells = [_comparison_cells(r) for r in mine]
+        if args.markdown:
+            lines = [f"| {' | '.join(COMPARE_COLUMNS)} |", "|---" * len(COMPARE_COLUMNS) + "|"]
+            lines += ["| " + " | ".join(c.replace("|", "\\|") for c in row) + " |" for row in cells]
+            print(f"{title}:\n\n" + "\n".join(lines) + "\n")
+            continue
+        table = Table(title=escape(title), caption=COMPARE_NOTE)
+        for column in COMPARE_COLUMNS:
+            table.add_column(column, no_wrap=True)
+        for row in cells:
+            table.add_row(*(escape(cell) for cell in row))
+        out.print(table)
+    if args.markdown:
+        print(COMPARE_NOTE + ".")
+
+
+def _comparison_cells(r: dict[str, Any]) -> list[str]:
+    """A row of :func:`~groupps.experiments.results.comparison` as the table's cells."""
+    return [
+        r["method"],
+        str(r["seeds"]) if r["seeds"] == r["runs"] else f"{r['seeds']} of {r['runs']}",
+        str(r["rollouts"]),
+        f"{_g(r['mean'])} ± {_g(r['std'])}",
+        _g(r["median"]),
+        *(_g(r[k]) for k in ("welch_p", "holm_p", "cohens_d", "superiority")),
+        f"{_g(r['curve_mean'])} ± {_g(r['curve_std'])}",
+    ]
+
+
+def _g(value: float) -> str:
+    """A number at 3 significant digits, trailing zeros kept (0.0160); blank where it is undefined
+    (the reference's own tests)."""
+    return "" if math.isnan(value) else f"{value:#.3g}".rstrip(".")
+
+
+def _json_number(value: Any) -> Any:
+    """A value for JSON: null for NaN, which JSON has not."""
+    return None if isinstance(value, float) and math.isnan(value) else value
 
 
 def _options(pairs: Sequence[str], flag: str) -> str:
@@ -533,6 +685,8 @@ SWEEPS = ("run", "reproduce")
 COMMANDS: dict[str, Callable[[argparse.Namespace, Console], None]] = {
     "run": _run,
     "reproduce": _reproduce,
+    "plot": _plot,
+    "compare": _compare,
     "inspect": _inspect,
     "animate": _animate,
     "list": _list,

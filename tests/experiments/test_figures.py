@@ -3,7 +3,8 @@
 import numpy as np
 import pytest
 
-from groupps.experiments.figures import learning_curves, synergy_figure
+from groupps.experiments.figures import PALETTE, learning_curves, synergy_figure
+from groupps.experiments.metrics import METRIC_LABELS
 
 from .rows import rows_for
 
@@ -32,3 +33,24 @@ def test_synergy_figure_orders_rows_by_group_and_draws_boundaries():
     boundaries = sorted(line.get_ydata()[0] for line in ax.get_lines())
     assert boundaries == [1.5, 3.5]
     assert ax.get_xlabel() == "factor" and fig.axes[1].get_ylabel() == "|W|"
+
+
+def test_lines_take_the_colour_blind_safe_palette_then_change_style_and_the_legend_is_outside():
+    methods = [((f"a{i}", "g"), f"A{i}") for i in range(10)]
+    rows = rows_for({key: [1.0, 2.0] for key, _ in methods})
+    fig = learning_curves(rows, "m", methods, title="T", ylabel="m (units)", rollouts_per_iteration=30)
+    (ax,) = fig.axes
+    lines = ax.get_lines()
+    assert [line.get_color() for line in lines[:8]] == list(PALETTE)
+    assert lines[8].get_color() == PALETTE[0] and lines[8].get_linestyle() == "--"
+    assert ax.get_legend() is None and len(fig.legends) == 1  # one legend, outside the axes
+    assert fig.legends[0].get_texts()[0].get_text() == "A0 (2 seeds)"
+
+
+def test_every_recorded_metric_has_an_axis_label_with_its_unit():
+    from groupps.experiments.runner import columns
+    from groupps.tasks import make_task
+
+    recorded = {name for task in ("bimanual", "synergy", "valley-36") for name in columns(make_task(task))}
+    for metric in recorded - {"task", "algorithm", "grouping", "profile", "seed", "iteration", "rollouts"}:
+        assert metric in METRIC_LABELS and METRIC_LABELS[metric].endswith(")"), metric

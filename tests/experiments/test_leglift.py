@@ -10,11 +10,13 @@ pytest.importorskip("gymnasium")
 from groupps.cli import main
 from groupps.experiments.store import read_csv
 
+from .looking import plot_and_compare
+
 pytestmark = [pytest.mark.mujoco, pytest.mark.slow]
 
 
 @pytest.mark.parametrize("name", ["leglift", "leglift-small-feet"])
-def test_a_three_iteration_leg_lift_reproduction_writes_its_files(tmp_path, name):
+def test_a_three_iteration_leg_lift_reproduction_writes_its_files(tmp_path, name, capsys):
     out = tmp_path / name
     assert (
         main(["reproduce", name, "--seeds", "1", "--iterations", "3", "--workers", "2", "--out", str(out)])
@@ -25,3 +27,4 @@ def test_a_three_iteration_leg_lift_reproduction_writes_its_files(tmp_path, name
     assert all(np.isfinite(float(r["regret"])) for r in rows)
     for file in ("summary.csv", f"{name}.png", f"{name}.pdf", "pose.png", "motion.gif"):
         assert (out / file).stat().st_size > 0, file
+    plot_and_compare(out, tmp_path, capsys, [rows[0]["task"]])

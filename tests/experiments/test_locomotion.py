@@ -8,6 +8,8 @@ from groupps.experiments import locomotion
 from groupps.experiments.locomotion import ARS_TABLE_1, Benchmark, episodes_to_threshold, experiments, methods
 from groupps.experiments.store import read_csv
 
+from .looking import plot_and_compare
+
 
 def test_episodes_to_threshold_is_the_first_crossing_of_the_mean_policy():
     returns = [-5.0, 10.0, 40.0, 20.0, 60.0]
@@ -42,7 +44,7 @@ def test_environments_is_refused_for_other_experiments(capsys):
 
 
 @pytest.mark.mujoco
-def test_a_two_iteration_locomotion_run_writes_its_files(tmp_path, monkeypatch):
+def test_a_two_iteration_locomotion_run_writes_its_files(tmp_path, monkeypatch, capsys):
     pytest.importorskip("gymnasium")
     # a threshold every policy passes, so that the counting path runs: reached before any update
     monkeypatch.setitem(ARS_TABLE_1, "Hopper-v5", Benchmark(iterations=2, threshold=-1e9, ars_episodes=1973))
@@ -58,6 +60,7 @@ def test_a_two_iteration_locomotion_run_writes_its_files(tmp_path, monkeypatch):
         assert (tmp_path / name).stat().st_size > 0
     rows = read_csv(tmp_path / "Hopper-v5" / "results.csv")
     assert max(int(r["iteration"]) for r in rows) == 2
+    plot_and_compare(tmp_path, tmp_path / "Hopper-v5", capsys, ["gym-state:Hopper-v5"])
 
 
 @pytest.mark.mujoco

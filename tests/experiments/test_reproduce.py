@@ -7,8 +7,10 @@ from groupps.cli import main
 from groupps.experiments.reproduce import EXPERIMENTS
 from groupps.experiments.store import read_csv
 
+from .looking import plot_and_compare
 
-def test_reproduce_fig4_at_a_tiny_size_writes_every_file(tmp_path):
+
+def test_reproduce_fig4_at_a_tiny_size_writes_every_file(tmp_path, capsys):
     out = tmp_path / "fig4"
     assert (
         main(["reproduce", "fig4", "--seeds", "2", "--iterations", "2", "--workers", "2", "--out", str(out)])
@@ -34,6 +36,8 @@ def test_reproduce_fig4_at_a_tiny_size_writes_every_file(tmp_path):
     assert all(s["rollouts"] == "60" for s in summary)
     assert (out / "fig4.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     assert (out / "fig4.pdf").read_bytes()[:5] == b"%PDF-"
+    compared = plot_and_compare(out, tmp_path, capsys, ["bimanual"])
+    assert [r["method"] for r in compared][:2] == ["groups (four)", "groups (arms)"]  # the reference first
 
 
 @pytest.mark.parametrize("name", ["fig4", "scaling", "valley"])

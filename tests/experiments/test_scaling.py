@@ -2,6 +2,8 @@
 
 from groupps.experiments.store import read_csv
 
+from .looking import plot_and_compare
+
 
 def test_scaling_at_a_tiny_size_writes_every_file(tmp_path):
     from groupps.experiments.scaling import scaling
@@ -31,3 +33,4 @@ def test_reproduce_valley_at_a_tiny_size_writes_its_study_with_the_angles(tmp_pa
     assert all(0 <= float(s["angle_deg"]) <= 90 for s in summary if s["algorithm"] == "groups")
     for name in ("valley.png", "valley.pdf", "valley-36/valley-36.png"):
         assert (out / name).stat().st_size > 0
+    plot_and_compare(out, tmp_path, capsys, ["valley-36", "valley-72"])

@@ -3,8 +3,9 @@
 import numpy as np
 import pytest
 
+from groupps.experiments.stats import welch_p
 from groupps.experiments.store import read_csv, write_csv
-from groupps.experiments.summary import mean_column, p_column, summarise, summarised_iterations, welch_p
+from groupps.experiments.summary import mean_column, p_column, summarise, summarised_iterations
 
 from .rows import rows_for
 

@@ -1,4 +1,6 @@
-"""Figures of results, drawn with matplotlib's object API (no global pyplot state)."""
+"""Figures of results, drawn with matplotlib's object API (no global pyplot state): the learning
+curves of any sweep and of every ``reproduce`` experiment, in one colour-blind-safe style, and the
+synergies of a run."""
 
 from __future__ import annotations
 
@@ -11,11 +13,80 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import ArrayLike
 
-from groupps.experiments import store
+from groupps.experiments import stats, store
+from groupps.experiments.metrics import metric_label
 from groupps.experiments.summary import MethodKey
+from groupps.names import unknown_name
 
 if TYPE_CHECKING:  # matplotlib is imported where a figure is drawn: it takes 0.5 s
+    from matplotlib.axes import Axes
     from matplotlib.figure import Figure
+
+    from groupps.experiments.results import Curves
+
+
+PALETTE = ("#0072B2", "#D55E00", "#009E73", "#CC79A7", "#E69F00", "#56B4E9", "#000000", "#F0E442")
+"""Okabe and Ito's colour-blind-safe colours (blue, vermillion, bluish green, reddish purple, orange,
+sky blue, black; yellow last, as it is faint on white)."""
+LINE_STYLES = ("-", "--", ":", "-.")
+"""Past the palette's eight colours, lines change style too, so that every line stays distinct in
+print and in grey."""
+
+BANDS = {
+    "std": "mean ± std over seeds",
+    "bootstrap": f"mean and its {stats.CONFIDENCE:.0%} bootstrap interval over seeds",
+    "iqr": "median and interquartile range over seeds",
+}
+"""The bands a learning curve can have, and how a figure names them: around the mean over seeds, or
+(``iqr``) around their median, which a skewed spread of seeds can leave outside its interquartile
+range."""
+
+
+def line_style(i: int) -> dict[str, Any]:
+    """Colour and line style of the ``i``-th line of a figure (0-based)."""
+    return {
+        "color": PALETTE[i % len(PALETTE)],
+        "linestyle": LINE_STYLES[(i // len(PALETTE)) % len(LINE_STYLES)],
+    }
+
+
+def draw_curve(ax: Axes, x: ArrayLike, values: ArrayLike, label: str, style: int, band: str) -> None:
+    """The mean over seeds of ``values`` (n, seeds) against ``x`` (n,) (the median for the ``iqr``
+    band), with a band of kind ``band`` (a key of :data:`BANDS`) in the line's colour; points where
+    every seed is NaN are left out."""
+    data = np.asarray(values, dtype=np.float64)
+    keep = ~np.isnan(data).all(axis=1)
+    xs, data = np.asarray(x)[keep], data[keep]
+    mean = data.mean(axis=1)
+    if band == "std":
+        low, high = mean - data.std(axis=1), mean + data.std(axis=1)
+    elif band == "bootstrap":
+        low, high = stats.bootstrap_interval(data)
+    elif band == "iqr":
+        mean = np.median(data, axis=1)
+        low, high = stats.interquartile_range(data)
+    else:
+        raise unknown_name("band", band, BANDS)
+    look = line_style(style)
+    ax.plot(xs, mean, label=label, linewidth=1.6, **look)
+    ax.fill_between(xs, low, high, color=look["color"], alpha=0.18, linewidth=0)
+
+
+def finish_axes(ax: Axes, *, xlabel: str, ylabel: str, title: str) -> None:
+    """Labels, a light grid and the title, folded to the axes' width."""
+    ax.set_xlabel(xlabel)
+    ax.set_ylabel(ylabel)
+    ax.set_title(textwrap.fill(title, 60), fontsize="medium")
+    ax.grid(alpha=0.3)
+
+
+def legend_outside(fig: Figure) -> None:
+    """One legend for the whole figure, right of the axes (each method once)."""
+    seen: dict[str, Any] = {}
+    for ax in fig.axes:
+        for handle, label in zip(*ax.get_legend_handles_labels(), strict=True):
+            seen.setdefault(label, handle)
+    fig.legend(list(seen.values()), list(seen), loc="outside right upper", fontsize="small")
 
 
 def learning_curves(
@@ -36,9 +107,9 @@ def learning_curves(
     """
     from matplotlib.figure import Figure
 
-    fig = Figure(figsize=(7.5, 4.8), layout="constrained")
+    fig = Figure(figsize=(9.5, 4.8), layout="constrained")
     ax = fig.add_subplot()
-    for (algorithm, grouping), label in methods:
+    for i, ((algorithm, grouping), label) in enumerate(methods):
         mine = [r for r in rows if r["algorithm"] == algorithm and r["grouping"] == grouping]
         if not mine:
             raise ValueError(f"no results for {algorithm} with grouping {grouping}")
@@ -46,27 +117,70 @@ def learning_curves(
         by_iteration = np.array(
             [[float(r[metric]) for r in mine if int(r["iteration"]) == i] for i in iterations]
         )  # (iterations, seeds)
-        mean, std = by_iteration.mean(axis=1), by_iteration.std(axis=1)
-        (line,) = ax.plot(iterations, mean, label=f"{label} ({by_iteration.shape[1]} seeds)")
-        ax.fill_between(iterations, mean - std, mean + std, color=line.get_color(), alpha=0.15, linewidth=0)
-    ax.set_xlabel(f"iteration ({rollouts_per_iteration} rollouts each)")
-    ax.set_ylabel(ylabel)
-    ax.set_title(textwrap.fill(title, 70))
-    ax.grid(alpha=0.3)
-    ax.legend(fontsize="small")
+        draw_curve(ax, iterations, by_iteration, f"{label} ({by_iteration.shape[1]} seeds)", i, "std")
+    finish_axes(ax, xlabel=f"iteration ({rollouts_per_iteration} rollouts each)", ylabel=ylabel, title=title)
+    legend_outside(fig)
     return fig
+
+
+def sweep_figure(
+    curves: Sequence[Curves],
+    *,
+    x: str = "iterations",
+    band: str = "bootstrap",
+    log_y: bool = False,
+    lines: Mapping[str, Sequence[tuple[str, float]]] | None = None,
+) -> Figure:
+    """Learning curves of any sweeps (:func:`groupps.experiments.results.read_curves`): one panel
+    per task, one line per method with a band of kind ``band`` (a key of :data:`BANDS`), against
+    ``x`` (``"iterations"`` or ``"rollouts"``); ``lines`` maps a task to (label, value) horizontal
+    lines to draw, such as its start and a threshold. Colours follow the method's label, the same
+    in every panel."""
+    from matplotlib.figure import Figure
+
+    if band not in BANDS:
+        raise unknown_name("band", band, BANDS)
+    tasks = list(dict.fromkeys(c.task for c in curves))
+    labels = list(dict.fromkeys(c.label for c in curves))
+    fig = Figure(figsize=(3.0 + 5.0 * len(tasks), 4.5), layout="constrained")
+    for t, task in enumerate(tasks):
+        ax = fig.add_subplot(1, len(tasks), t + 1)
+        mine = [c for c in curves if c.task == task]
+        for c in mine:
+            seeds = f"{len(c.seeds)} seeds" + ("" if len(c.seeds) == c.runs else f" of {c.runs}")
+            draw_curve(ax, c.x(x), c.values, f"{c.label} ({seeds})", labels.index(c.label), band)
+        for k, (name, value) in enumerate((lines or {}).get(task, ())):
+            ax.axhline(value, color="0.35", linestyle=LINE_STYLES[1 + k % 3], linewidth=1, label=name)
+        if log_y:
+            ax.set_yscale("log")
+        per = sorted({int(c.rollouts[1]) for c in mine if c.rollouts.size > 1})
+        xlabel = "training rollouts (episodes) per seed" if x == "rollouts" else "iteration"
+        if x == "iterations" and len(per) == 1:
+            xlabel += f" ({per[0]} rollouts each)"
+        finish_axes(ax, xlabel=xlabel, ylabel=metric_label(mine[0].metric), title=f"{task}: {BANDS[band]}")
+    legend_outside(fig)
+    return fig
+
+
+FORMATS = (".png", ".pdf", ".svg")
+"""The file types a figure can be written as."""
+
+
+def write_figure(fig: Figure, path: Path) -> Path:
+    """Write ``fig`` atomically as the type its suffix names (one of :data:`FORMATS`; PNG at 150
+    dpi); ``ValueError`` for another suffix."""
+    path = Path(path)
+    if path.suffix not in FORMATS:
+        raise ValueError(f"a figure is written as {', '.join(FORMATS)}, not {path.name!r}")
+    buffer = io.BytesIO()
+    fig.savefig(buffer, format=path.suffix[1:], dpi=150)
+    store.write_bytes(path, buffer.getvalue())
+    return path
 
 
 def save_figure(fig: Figure, stem: Path) -> list[Path]:
     """Write ``stem.png`` (150 dpi) and ``stem.pdf`` atomically; returns the paths."""
-    paths = []
-    for suffix in (".png", ".pdf"):
-        buffer = io.BytesIO()
-        fig.savefig(buffer, format=suffix[1:], dpi=150)
-        path = Path(stem).with_suffix(suffix)
-        store.write_bytes(path, buffer.getvalue())
-        paths.append(path)
-    return paths
+    return [write_figure(fig, Path(stem).with_suffix(suffix)) for suffix in (".png", ".pdf")]
 
 
 def synergy_figure(

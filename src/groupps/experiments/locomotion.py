@@ -29,7 +29,8 @@ import numpy as np
 
 from groupps.experiments import store
 from groupps.experiments.backends import Backend
-from groupps.experiments.figures import save_figure
+from groupps.experiments.figures import draw_curve, finish_axes, legend_outside, save_figure
+from groupps.experiments.metrics import metric_label
 from groupps.experiments.reproduce import Experiment, cma_family, run_experiment, specs
 from groupps.experiments.runner import NO_GROUPING, RunSpec, check_sweep
 from groupps.experiments.summary import MethodKey
@@ -245,7 +246,8 @@ def locomotion_figure(curves: dict[str, list[dict[str, Any]]], exps: dict[str, E
     training episodes, with ARS's threshold dashed."""
     from matplotlib.figure import Figure
 
-    fig = Figure(figsize=(5.5 * len(curves), 4.5), layout="constrained")
+    fig = Figure(figsize=(3.0 + 5.0 * len(curves), 4.5), layout="constrained")
+    labels = list(dict.fromkeys(label for exp in exps.values() for _, label in exp.methods))
     for i, (env_id, results) in enumerate(curves.items()):
         ax = fig.add_subplot(1, len(curves), i + 1)
         for key, label in exps[env_id].methods:
@@ -254,16 +256,20 @@ def locomotion_figure(curves: dict[str, list[dict[str, Any]]], exps: dict[str, E
             returns = np.array(
                 [[-float(r["negative_return"]) for r in mine if int(r["rollouts"]) == n] for n in episodes]
             )  # (iterations, seeds)
-            mean, std = returns.mean(axis=1), returns.std(axis=1)
-            (line,) = ax.plot(episodes, mean, label=label)
-            ax.fill_between(episodes, mean - std, mean + std, color=line.get_color(), alpha=0.15, linewidth=0)
+            draw_curve(ax, episodes, returns, label, labels.index(label), "std")
         threshold = ARS_TABLE_1[env_id].threshold
-        ax.axhline(
-            threshold, color="black", linestyle="--", linewidth=1, label=f"ARS threshold {threshold:g}"
-        )
-        ax.set_xlabel("training episodes")
-        ax.set_ylabel("return of the mean policy")
-        ax.set_title(env_id)
-        ax.grid(alpha=0.3)
-        ax.legend(fontsize="x-small")
+        ax.axhline(threshold, color="0.35", linestyle="--", linewidth=1, label="ARS threshold")
+        ylabel = metric_label("policy_return")
+        finish_axes(ax, xlabel="training episodes", ylabel=ylabel, title=f"{env_id}: mean ± std")
+    legend_outside(fig)
     return fig
+
+
+def threshold_line(task: str, metric: str) -> float | None:
+    """ARS's reward threshold (:data:`ARS_TABLE_1`) in the units of ``metric`` for a gymnasium task
+    of the table (``gym:<id>`` or ``gym-state:<id>``) and a return metric; None otherwise."""
+    env_id = task.partition(":")[2] if task.startswith(("gym:", "gym-state:")) else ""
+    if env_id not in ARS_TABLE_1 or metric not in ("negative_return", "policy_return"):
+        return None
+    threshold = float(ARS_TABLE_1[env_id].threshold)
+    return -threshold if metric == "negative_return" else threshold

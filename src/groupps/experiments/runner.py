@@ -615,12 +615,26 @@ def run_sweep(
 
 def _saved_iterations(folder: Path) -> int:
     """The iterations a run folder holds: all of a finished run's, its checkpoint's, or none."""
-    finished = _finished_rows(folder)
-    if finished is not None:
-        return len(finished) - 1
-    if not (folder / CHECKPOINT).is_file():
-        return 0
     try:
-        return len(checkpoint.load(folder / CHECKPOINT, kind="run").value("rows")) - 1
+        rows = saved_rows(folder)
     except ValueError:
         return 0
+    return 0 if rows is None else len(rows) - 1
+
+
+def saved_rows(folder: Path) -> list[dict[str, Any]] | None:
+    """The rows a run folder holds, from iteration 0: a finished run's (``metrics.csv``, cells as
+    strings), else those of its checkpoint (a run under way or interrupted; numbers as numbers),
+    else None; ``ValueError`` naming the file if the checkpoint is damaged."""
+    folder = Path(folder)
+    finished = _finished_rows(folder)
+    if finished is not None:
+        return finished
+    if not (folder / CHECKPOINT).is_file():
+        return None
+    saved = checkpoint.load(folder / CHECKPOINT, kind="run")
+    rows = saved.items("rows")
+    for i, row in enumerate(rows):
+        if not isinstance(row, dict) or row.get("iteration") != i:
+            raise saved.error(f"rows[{i}]", "must be row number i")
+    return rows

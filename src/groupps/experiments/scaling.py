@@ -27,7 +27,7 @@ import numpy as np
 from groupps.algorithms.activity import factor_activity
 from groupps.experiments import store
 from groupps.experiments.backends import Backend
-from groupps.experiments.figures import save_figure
+from groupps.experiments.figures import legend_outside, line_style, save_figure
 from groupps.experiments.reproduce import Experiment, cma_family, run_experiment, specs
 from groupps.experiments.runner import NO_GROUPING, RunSpec, check_sweep, load_run, run_name
 from groupps.experiments.summary import MethodKey, mean_column, p_column, std_column
@@ -177,14 +177,14 @@ def scaling_figure(rows: list[dict[str, Any]]) -> Figure:
     from matplotlib.figure import Figure
     from matplotlib.ticker import NullFormatter
 
-    fig = Figure(figsize=(6 * len(families), 4.5), layout="constrained")
+    fig = Figure(figsize=(3.0 + 5.5 * len(families), 4.5), layout="constrained")
     for i, family in enumerate(families):
         ax = fig.add_subplot(1, len(families), i + 1)
         mine = [r for r in rows if r["family"] == family]
-        for label in dict.fromkeys(r["method"] for r in mine):
+        for j, label in enumerate(dict.fromkeys(r["method"] for r in mine)):
             points = sorted((r["action_dim"], r["mean"], r["std"]) for r in mine if r["method"] == label)
             x, y, e = (np.array(v, dtype=float) for v in zip(*points, strict=True))
-            ax.errorbar(x, y, yerr=e, marker="o", capsize=3, label=label)
+            ax.errorbar(x, y, yerr=e, marker="o", capsize=3, label=label, **line_style(j))
         ax.set_xscale("log")
         ax.xaxis.set_minor_formatter(NullFormatter())
         ax.set_xticks(
@@ -194,5 +194,5 @@ def scaling_figure(rows: list[dict[str, Any]]) -> Figure:
         ax.set_ylabel(f"{mine[0]['metric'].replace('_', ' ')} at the end (mean ± std)")
         ax.set_title(f"{family} family, {mine[0]['rollouts']} rollouts per run")
         ax.grid(alpha=0.3)
-        ax.legend(fontsize="small")
+    legend_outside(fig)
     return fig

@@ -3,11 +3,12 @@ Welch's t-test against a reference method at the last iteration."""
 
 from __future__ import annotations
 
-import warnings
 from collections.abc import Iterable, Mapping, Sequence
 from typing import Any
 
 import numpy as np
+
+from groupps.experiments.stats import welch_p
 
 CHECKPOINTS = (10, 25, 50, 100)
 
@@ -47,18 +48,6 @@ def metric_by_method(
             key = (str(row["algorithm"]), str(row["grouping"]))
             found.setdefault(key, []).append((int(row["seed"]), float(row[metric])))
     return {key: np.array([v for _, v in sorted(values)]) for key, values in found.items()}
-
-
-def welch_p(a: np.ndarray, b: np.ndarray) -> float:
-    """Two-sided p-value of Welch's t-test; NaN when it is undefined (fewer than two values, or
-    both samples without spread)."""
-    if a.size < 2 or b.size < 2:
-        return float("nan")
-    from scipy import stats  # here, not at start-up: scipy.stats takes 0.5 s to import
-
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", RuntimeWarning)
-        return float(stats.ttest_ind(a, b, equal_var=False).pvalue)
 
 
 def summarise(
