@@ -11,6 +11,8 @@ nav:
   - Getting started: index.md
   - Your own robot: your-own-robot.md
   - See and compare your sweeps: seeing-sweeps.md
+  - Write your own optimiser: write-your-own-optimiser.md
+  - Write your own task: write-your-own-task.md
   - The model: model.md
   - Studies:
       - Fig. 4 and the defaults: fig4.md

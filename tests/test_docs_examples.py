@@ -17,10 +17,14 @@ BLOCKS = [
 def test_the_readme_and_the_docs_have_examples():
     pages = {page.name for page, _, _ in BLOCKS}
     assert {"README.md", "your-own-robot.md", "scaling-out.md"} <= pages
+    assert {"write-your-own-optimiser.md", "write-your-own-task.md"} <= pages
 
 
 @pytest.mark.parametrize(
     ("page", "index", "block"), BLOCKS, ids=[f"{page.name}-{index}" for page, index, _ in BLOCKS]
 )
-def test_example_runs(page, index, block):
+def test_example_runs(page, index, block, monkeypatch):
+    import groupps.tasks
+
+    monkeypatch.setattr(groupps.tasks, "TASKS", dict(groupps.tasks.TASKS))  # tasks it registers go after
     exec(compile(block, f"{page.name} block {index}", "exec"), {})

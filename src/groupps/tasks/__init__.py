@@ -55,6 +55,21 @@ TASK_FORMS: dict[str, str] = {
 """Task names that follow a pattern instead of being listed one by one."""
 
 
+def register_task(name: str, factory: Callable[..., Task]) -> None:
+    """Make ``factory`` (a :class:`Task` subclass, or a function that returns a task, taking the
+    task's options as keywords) known as ``name``: to :func:`make_task`, and so to
+    :class:`~groupps.experiments.runner.RunSpec` and the sweeps, in this process and in the worker
+    processes it starts (the serial and process backends; Ray's workers import afresh). ``ValueError``
+    for a name already taken, one of the :data:`TASK_FORMS`, or one that is not a plain name."""
+    if not re.fullmatch(r"[A-Za-z0-9][A-Za-z0-9_.-]*", name):
+        raise ValueError(f"a task name is letters, digits, '_', '.' and '-', got {name!r}")
+    if name in TASKS or re.fullmatch(r"bimanual-\d+|gym(-state)?:.+", name):
+        raise ValueError(f"the task name {name!r} is taken")
+    if not callable(factory):
+        raise ValueError(f"a task factory must be callable, got {type(factory).__name__}")
+    TASKS[name] = factory
+
+
 RESERVED_OPTIONS = ("name", "seed", "features")
 """Constructor arguments that a task's name or its run sets, not its options."""
 
@@ -106,4 +121,5 @@ __all__ = [
     "ValleyTask",
     "grouping_of",
     "make_task",
+    "register_task",
 ]
