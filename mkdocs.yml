@@ -7,6 +7,8 @@ theme:
   features:
     - navigation.sections
     - content.code.copy
+extra_css:
+  - stylesheets/extra.css
 nav:
   - Getting started: index.md
   - Your own robot: your-own-robot.md

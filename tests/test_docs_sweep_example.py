@@ -19,7 +19,7 @@ NUMBER = re.compile(r"-?\d+(?:\.\d+)?(?:e[-+]\d+)?")
 def commands(page):
     """The lines of the page's first bash block that runs groupps compare."""
     blocks = re.findall(r"```bash\n(.*?)```", page.read_text(), flags=re.S)
-    return next(b for b in blocks if "groupps compare" in b).splitlines()
+    return next(b for b in blocks if "groupps compare" in b).replace("\\\n", " ").splitlines()
 
 
 def comparison_rows(text):

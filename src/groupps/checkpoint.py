@@ -4,12 +4,12 @@ A checkpoint is a zip file with three members:
 
 - ``checkpoint.json``: format name, version, kind, the groupps version that wrote it, and the
   SHA-256 of the other two members;
-- ``state.json``: the state as a tree of JSON values (:mod:`groupps.state`);
+- ``state.json``: the state as a tree of JSON values (`groupps.state`);
 - ``arrays.npz``: the tree's arrays, read with ``allow_pickle=False``.
 
 Loading checks all of them and raises ``ValueError`` naming the problem for a truncated or
 otherwise damaged file, an unknown format version or the wrong kind. The caller then reads the
-state through a :class:`~groupps.state.StateReader`, which validates every field. Nothing in the
+state through a [`StateReader`][groupps.state.StateReader], which validates every field. Nothing in the
 file is code (an optimiser checkpoint names its class, which is looked up among the classes the
 process defines), so a crafted checkpoint can be refused but cannot run code.
 

@@ -1,4 +1,4 @@
-"""The ``groupps`` command: a thin layer that parses, calls :mod:`groupps.experiments`, prints."""
+"""The ``groupps`` command: a thin layer that parses, calls `groupps.experiments`, prints."""
 
 from __future__ import annotations
 
@@ -396,7 +396,7 @@ def _compare(args: argparse.Namespace, console: Console) -> None:
 
 
 def _comparison_cells(r: dict[str, Any]) -> list[str]:
-    """A row of :func:`~groupps.experiments.results.comparison` as the table's cells."""
+    """A row of [`comparison`][groupps.experiments.results.comparison] as the table's cells."""
     return [
         r["method"],
         str(r["seeds"]) if r["seeds"] == r["runs"] else f"{r['seeds']} of {r['runs']}",

@@ -86,7 +86,7 @@ class Grouping:
 
 
 def as_grouping(groups: Grouping | Sequence[Sequence[int]], name: str = "custom") -> Grouping:
-    """Accept a :class:`Grouping` or lists of action indices."""
+    """Accept a `Grouping` or lists of action indices."""
     if isinstance(groups, Grouping):
         return groups
     return Grouping.from_lists(groups, name)

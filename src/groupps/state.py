@@ -1,11 +1,11 @@
 """State without code: trees of JSON values and NumPy arrays, and a reader that validates them.
 
 An optimiser's or a run's state is a *tree*: dicts with string keys, lists, ``None``, bools, ints,
-floats, strings and NumPy arrays of numbers. :func:`pack` splits a tree into JSON-ready data and
-named arrays; :func:`unpack` joins them again. Nothing in a tree names a class or a function, so
+floats, strings and NumPy arrays of numbers. `pack` splits a tree into JSON-ready data and
+named arrays; `unpack` joins them again. Nothing in a tree names a class or a function, so
 reading one cannot run code (unlike a pickle).
 
-:class:`StateReader` reads a tree back field by field, checking each one's type, shape,
+`StateReader` reads a tree back field by field, checking each one's type, shape,
 finiteness and range, and refuses a missing or unexpected field with a ``ValueError`` that names it
 (``optimizer.w must have shape (20, 6), got (3,)``).
 """
@@ -67,7 +67,7 @@ def pack(tree: Any) -> tuple[Any, dict[str, NDArray[Any]]]:
 
 
 def unpack(data: Any, arrays: Mapping[str, NDArray[Any]]) -> Any:
-    """The tree that :func:`pack` split into ``data`` and ``arrays``; ``ValueError`` for a reference
+    """The tree that `pack` split into ``data`` and ``arrays``; ``ValueError`` for a reference
     to an array that is not there."""
     if isinstance(data, list):
         return [unpack(item, arrays) for item in data]
@@ -84,13 +84,15 @@ def unpack(data: Any, arrays: Mapping[str, NDArray[Any]]) -> Any:
 class StateReader:
     """Reads the fields of one dict of a tree, validating each.
 
-    Every field must be read once; :meth:`finish` then refuses any field nobody read, here and in
-    every :meth:`child`.
+    Every field must be read once; `finish` then refuses any field nobody read, here and in
+    every `child`.
 
     Parameters
     ----------
-    tree : the dict
-    where : its name in messages (``"optimizer"``, ``"checkpoint run.ckpt: optimizer"``)
+    tree
+        the dict
+    where
+        its name in messages (``"optimizer"``, ``"checkpoint run.ckpt: optimizer"``)
     """
 
     def __init__(self, tree: Any, where: str) -> None:

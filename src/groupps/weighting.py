@@ -62,15 +62,17 @@ def best_rollouts(
     """The indices of the ``keep`` best rollouts and their likelihood weights.
 
     With ``scheme="returns"`` the weight of kept rollout h is ``w_h = R_h / mean_kept(R)`` (the
-    paper's); with ``scheme="rank"`` it is :func:`rank_weights` by rank, which no monotone transform
+    paper's); with ``scheme="rank"`` it is `rank_weights` by rank, which no monotone transform
     of the returns changes. With ``total="one"`` the weights are divided by the number kept, so all
     kept rollouts together count as one trajectory (the paper's sample mean, Eq. 27); with
     ``total="kept"`` each counts as a full observation.
 
     Returns
     -------
-    index : ndarray of int, shape (keep,), best first
-    weights : ndarray, shape (keep,)
+    index
+        ndarray of int, shape (keep,), best first
+    weights
+        ndarray, shape (keep,)
     """
     if not 1 <= keep <= returns.shape[0]:
         raise ValueError(f"keep must be in 1..{returns.shape[0]}, got {keep}")

@@ -74,7 +74,7 @@ _CLASSES = {
 
 
 def optimizer_class(name: str) -> type[Optimizer]:
-    """The optimiser class called ``name`` (one of :data:`_CLASSES`); ``ValueError`` otherwise."""
+    """The optimiser class called ``name`` (one of `_CLASSES`); ``ValueError`` otherwise."""
     if name not in _CLASSES:
         raise unknown_name("optimiser class", name, _CLASSES)
     cls: type[Optimizer] = getattr(importlib.import_module(f"groupps.algorithms.{_CLASSES[name]}"), name)
@@ -126,7 +126,8 @@ def make_optimizer(
     **settings: Any,
 ) -> Optimizer:
     """An optimiser by registry name, with a profile's settings, its exploration's variance at the
-    start scaled by ``exploration_scale`` (a task's :attr:`~groupps.tasks.base.Task.exploration_scale`)
+    start scaled by ``exploration_scale`` (a task's
+    [`exploration_scale`][groupps.tasks.base.Task.exploration_scale])
     and single ``settings`` changed (a variance given there is taken as it is).
 
     ``ValueError`` names an unknown algorithm, profile or setting.

@@ -11,11 +11,12 @@ with sigma_R the standard deviation of the 2b returns used. b = N is ARS V1 and 
 top-directions variants V1-t and V2-t. V2 differs from V1 only in what the policy acts on, the
 observations normalised by the mean and standard deviation of every state seen so far: in groupps
 that normalisation belongs to the task (a gymnasium task with state features, ``normalise=True``,
-the default of every MuJoCo body; :mod:`groupps.tasks.observations`), so V2-t is ARS on such a task
+the default of every MuJoCo body; `groupps.tasks.observations`), so V2-t is ARS on such a task
 and V1-t is ARS on ``normalise=False``.
 
 The update uses only differences of returns and their spread, so ARS takes returns of any sign
-(:attr:`~groupps.algorithms.base.Optimizer.signed_returns`) and, where a task transforms its returns
+([`signed_returns`][groupps.algorithms.base.Optimizer.signed_returns]) and, where a task transforms its
+returns
 into positive ones (a gymnasium task's), the task's own episode returns.
 """
 
@@ -46,10 +47,13 @@ class ARSConfig(Config):
 
     Attributes
     ----------
-    population_size : 2N, the rollouts of an iteration (N directions, each with its mirror); even
-    noise : nu, the standard deviation of a controller entry's perturbation
+    population_size
+        2N, the rollouts of an iteration (N directions, each with its mirror); even
+    noise
+        nu, the standard deviation of a controller entry's perturbation
     step_size : alpha
-    top : b, the directions used, the best by the better of their two returns; None, or b >= N,
+    top
+        b, the directions used, the best by the better of their two returns; None, or b >= N,
         uses all N (ARS V1 and V2), fewer gives V1-t and V2-t
 
     A task's exploration scale (a variance) scales ``noise`` and ``step_size`` by its square root,
@@ -91,7 +95,7 @@ PROFILES: dict[str, ARSConfig] = {"default": _DEFAULT, "all": _DEFAULT.replace(t
 top-directions variants V1-t and V2-t);
 ``all``: every direction used (V1 and V2). Both take ``noise`` 0.03 and ``step_size`` 0.02 (the
 paper's HalfCheetah V2-t values); the locomotion study sets each body's own from the paper
-(:data:`groupps.experiments.locomotion.ARS_HYPERPARAMETERS`)."""
+(`groupps.experiments.locomotion.ARS_HYPERPARAMETERS`)."""
 
 
 def ars_step(
@@ -117,11 +121,15 @@ class ARS(MeanSearch):
 
     Parameters
     ----------
-    features : (T, p) time features (only p is used)
-    grouping : a partition of the D action dimensions (only D is used: ARS has no groups)
-    config : :class:`ARSConfig` (by default the ``default`` profile); keyword arguments change
+    features
+        (T, p) time features (only p is used)
+    grouping
+        a partition of the D action dimensions (only D is used: ARS has no groups)
+    config
+        `ARSConfig` (by default the ``default`` profile); keyword arguments change
         single settings
-    seed : all randomness comes from it
+    seed
+        all randomness comes from it
     """
 
     config_class = ARSConfig
@@ -153,7 +161,7 @@ class ARS(MeanSearch):
         return np.concatenate([self._mean + step, self._mean - step])
 
     def _update(self, k: Array, r: Array, features: ArrayLike | None) -> None:
-        """ARS's step from the 2N controllers :meth:`ask` gave (2N, D, p), in its order, and their
+        """ARS's step from the 2N controllers `ask` gave (2N, D, p), in its order, and their
         returns (2N,); ``ValueError`` if they are not pairs mirrored about the mean."""
         n = self.config.directions
         if k.shape[0] != 2 * n:
@@ -172,4 +180,4 @@ class ARS(MeanSearch):
 
 
 OPTIMIZER = ARS
-"""The registry's class (see :func:`groupps.algorithms.make_optimizer`)."""
+"""The registry's class (see [`groupps.algorithms.make_optimizer`][groupps.algorithms.make_optimizer])."""

@@ -8,7 +8,7 @@
     opt.mean                              # (D, p): the noise-free policy
 
 A task with state features also gives the features each rollout saw (H, T, p):
-``opt.tell(controllers, *task.rollout(controllers))`` (:class:`~groupps.tasks.base.Rollouts`).
+``opt.tell(controllers, *task.rollout(controllers))`` ([`Rollouts`][groupps.tasks.base.Rollouts]).
 """
 
 from __future__ import annotations
@@ -35,7 +35,7 @@ from groupps.weighting import POPULATION_SIZE, check_returns
 Array = NDArray[np.float64]
 
 MAX_CONTROLLER = 1e150
-"""The largest controller entry :meth:`Optimizer.tell` accepts: squares of entries summed over a
+"""The largest controller entry `Optimizer.tell` accepts: squares of entries summed over a
 batch must stay finite (float64 overflows at 1.8e308)."""
 
 
@@ -47,23 +47,24 @@ class Config:
 
     Attributes
     ----------
-    population_size : H, the number of controllers :meth:`Optimizer.ask` returns
+    population_size
+        H, the number of controllers `Optimizer.ask` returns
     """
 
     population_size: int = POPULATION_SIZE
     exploration_setting: ClassVar[str]
     """The setting that sets the size of a controller entry's exploration at the start, which
-    :meth:`scaled_exploration` scales: a variance (ARS's is a standard deviation)."""
+    `scaled_exploration` scales: a variance (ARS's is a standard deviation)."""
     added_settings: ClassVar[dict[str, Any]] = {}
     """Settings added after files recorded the settings whose default is not what the code did
-    before them, by name, with the value that did it (see :meth:`settings_of_earlier_files`)."""
+    before them, by name, with the value that did it (see `settings_of_earlier_files`)."""
 
     def __post_init__(self) -> None:
         check_integer("population_size", self.population_size)
 
     def scaled_exploration(self, scale: float) -> Self:
         """A copy whose exploration at the start has ``scale`` times this one's variance (for a task's
-        :attr:`~groupps.tasks.base.Task.exploration_scale`)."""
+        [`exploration_scale`][groupps.tasks.base.Task.exploration_scale])."""
         check_positive("the exploration scale", scale)
         name = self.exploration_setting
         return self.replace(**{name: getattr(self, name) * scale})
@@ -83,7 +84,7 @@ class Config:
     @classmethod
     def settings_of_earlier_files(cls) -> dict[str, Any]:
         """Every setting by name as a file that does not name it was made: a checkpoint or run
-        folder written before a setting was added ran with :attr:`added_settings`' value for it,
+        folder written before a setting was added ran with `added_settings`' value for it,
         or else with its default."""
         return cls().settings() | cls.added_settings
 
@@ -95,21 +96,26 @@ class Optimizer(ABC):
     """Base of the episodic, parameter-exploring optimisers of a linear controller (D, p).
 
     Every optimiser is built the same way: ``Method(features, grouping, config, seed=...)``, where
-    ``config`` is an instance of the method's :attr:`config_class` (by default its ``default`` profile)
+    ``config`` is an instance of the method's `config_class` (by default its ``default`` profile)
     and keyword arguments change single settings of it (``GrouPS(phi, grouping, latent_dim=2)``).
-    A checkpoint (:meth:`save`) holds the features, the grouping and the settings, which
-    :meth:`load` builds the optimiser from again (so they are checked as always), and its
-    :meth:`state`, which :meth:`restore_state` validates and restores.
+    A checkpoint (`save`) holds the features, the grouping and the settings, which
+    `load` builds the optimiser from again (so they are checked as always), and its
+    `state`, which `restore_state` validates and restores.
 
     Parameters
     ----------
-    features : (T, p) time features of the task (their number p sets the controller's shape)
-    grouping : a partition of the D action dimensions (a Grouping, or lists of indices); the
+    features
+        (T, p) time features of the task (their number p sets the controller's shape)
+    grouping
+        a partition of the D action dimensions (a Grouping, or lists of indices); the
         methods without groups use only D
-    config : the settings (an instance of the method's :attr:`config_class`)
-    settings : single settings that replace the config's (the keyword arguments of a method's
+    config
+        the settings (an instance of the method's `config_class`)
+    settings
+        single settings that replace the config's (the keyword arguments of a method's
         constructor)
-    seed : an int, a ``numpy.random.SeedSequence`` or a ``Generator``; all randomness comes from it
+    seed
+        an int, a ``numpy.random.SeedSequence`` or a ``Generator``; all randomness comes from it
     """
 
     config_class: ClassVar[type[Config]] = Config
@@ -139,23 +145,23 @@ class Optimizer(ABC):
         self.population_size = int(self.config.population_size)
         self.rng = np.random.default_rng(seed)
         self.iteration = 0
-        """Number of completed :meth:`tell` calls."""
+        """Number of completed `tell` calls."""
 
     def state(self) -> dict[str, Any]:
         """What changes as the optimiser runs, as a tree of JSON values and arrays
-        (:mod:`groupps.state`): here the iteration and the random generator's state; subclasses add
+        (`groupps.state`): here the iteration and the random generator's state; subclasses add
         their parameters."""
         return {"iteration": self.iteration, "rng": generator_state(self.rng)}
 
     def restore_state(self, state: StateReader) -> None:
-        """Set what :meth:`state` saved, validating every field against this optimiser's settings;
+        """Set what `state` saved, validating every field against this optimiser's settings;
         ``ValueError`` naming the first bad field. Subclasses read their own fields, then call this."""
         self.iteration = state.integer("iteration", minimum=0)
         self.rng = state.generator("rng")
 
     def save(self, path: str | Path) -> None:
         """Save the optimiser, random generator state included, to ``path`` (a checkpoint without
-        code, see :mod:`groupps.checkpoint`); :meth:`load` continues exactly where it stopped."""
+        code, see [`groupps.checkpoint`][groupps.checkpoint]); `load` continues exactly where it stopped."""
         tree = {
             "class": type(self).__name__,
             "features": self.features,
@@ -170,7 +176,7 @@ class Optimizer(ABC):
 
     @classmethod
     def load(cls, path: str | Path) -> Self:
-        """An optimiser saved by :meth:`save`; ``ValueError`` for a damaged file, an unknown
+        """An optimiser saved by `save`; ``ValueError`` for a damaged file, an unknown
         format version, an optimiser of another class, or any field that is not valid."""
         reader = checkpoint.load(Path(path), kind="optimizer")
         classes = _concrete_optimizers()
@@ -219,13 +225,13 @@ class Optimizer(ABC):
         episode_returns: ArrayLike | None = None,
     ) -> None:
         """Update from rolled-out controllers (H, D, p) and their returns (H,), with H at least
-        :attr:`minimum_told`; ``ValueError`` naming what is wrong, and then nothing changes.
+        `minimum_told`; ``ValueError`` naming what is wrong, and then nothing changes.
 
-        The returns must be positive, except for a method with :attr:`signed_returns`, which takes
+        The returns must be positive, except for a method with `signed_returns`, which takes
         any finite ones. ``features`` (H, T, p) are the features each rollout saw, for
         state-dependent features; by default the optimiser's own time features are used.
         ``episode_returns`` (H,) are the task's own returns where ``returns`` are a positive transform
-        of them (:class:`~groupps.tasks.base.Rollouts`): a method with :attr:`signed_returns` uses
+        of them ([`Rollouts`][groupps.tasks.base.Rollouts]): a method with `signed_returns` uses
         them in place of ``returns``, the others ignore them.
         """
         if self.signed_returns and episode_returns is not None:
@@ -238,7 +244,7 @@ class Optimizer(ABC):
 
     @property
     def minimum_told(self) -> int:
-        """The fewest rollouts :meth:`tell` accepts (1; the methods that keep the best ``keep``
+        """The fewest rollouts `tell` accepts (1; the methods that keep the best ``keep``
         need that many)."""
         return 1
 
@@ -251,7 +257,7 @@ class Optimizer(ABC):
         """The current parameters as named arrays, for saving; always includes ``M`` (D, p)."""
 
     def _check_told(self, controllers: ArrayLike, returns: ArrayLike) -> tuple[Array, Array]:
-        """Validate what :meth:`tell` received; returns float64 arrays."""
+        """Validate what `tell` received; returns float64 arrays."""
         k = as_controllers(controllers, self.shape)
         if not np.all(np.isfinite(k)):
             raise ValueError("controllers contain non-finite values")
@@ -265,7 +271,7 @@ class Optimizer(ABC):
 
 def _concrete_optimizers() -> dict[str, list[type[Optimizer]]]:
     """Name -> the concrete optimiser classes of that name defined so far. A checkpoint names its
-    class, and this is the only way :meth:`Optimizer.load` finds one, so it builds no class the
+    class, and this is the only way `Optimizer.load` finds one, so it builds no class the
     process has not defined."""
     found: dict[str, list[type[Optimizer]]] = {}
     todo: list[type[Optimizer]] = list(Optimizer.__subclasses__())

@@ -55,13 +55,18 @@ class CMAESConfig(Config):
 
     Attributes
     ----------
-    initial_variance : sigma0^2, per controller entry
-    variant : ``"full"``, ``"sep"`` or ``"vkd"`` (see :func:`variant_options`)
-    options : further pycma options (``cma.CMAOptions``); an unknown name is a ``ValueError``
-    mirrored : mirrored sampling, as GrouPS's default: pycma mirrors half of every population
+    initial_variance
+        sigma0^2, per controller entry
+    variant
+        ``"full"``, ``"sep"`` or ``"vkd"`` (see `variant_options`)
+    options
+        further pycma options (``cma.CMAOptions``); an unknown name is a ``ValueError``
+    mirrored
+        mirrored sampling, as GrouPS's default: pycma mirrors half of every population
         (``CMA_mirrors``, unconditionally: ``CMA_mirrormethod=0``), so that the methods compare
         with the same sampling; False (pycma's default) draws every controller afresh
-    population_size : lambda (see :class:`~groupps.algorithms.base.Config`)
+    population_size
+        lambda (see [`Config`][groupps.algorithms.base.Config])
     """
 
     exploration_setting = "initial_variance"
@@ -145,11 +150,15 @@ class CMAES(Optimizer):
 
     Parameters
     ----------
-    features : (T, p) time features (only p is used)
-    grouping : a partition of the D action dimensions (only D is used)
-    config : :class:`CMAESConfig` (by default full CMA-ES's ``default`` profile); keyword arguments
+    features
+        (T, p) time features (only p is used)
+    grouping
+        a partition of the D action dimensions (only D is used)
+    config
+        `CMAESConfig` (by default full CMA-ES's ``default`` profile); keyword arguments
         change single settings
-    seed : all randomness comes from it
+    seed
+        all randomness comes from it
     """
 
     config_class = CMAESConfig
@@ -222,7 +231,7 @@ class CMAES(Optimizer):
     def state(self) -> dict[str, Any]:
         """pycma's strategy pickles itself, so it is not saved: the state is what rebuilds it
         exactly, the generator's state at the start and every tell's returns (and its controllers
-        where they were not the asked ones), replayed by :meth:`restore_state`."""
+        where they were not the asked ones), replayed by `restore_state`."""
         other = sorted(self._told_other)
         return {
             **super().state(),
@@ -289,4 +298,4 @@ def registry_entry(variant: str) -> SimpleNamespace:
 
 
 OPTIMIZER = CMAES
-"""The registry's class (see :func:`groupps.algorithms.make_optimizer`)."""
+"""The registry's class (see [`groupps.algorithms.make_optimizer`][groupps.algorithms.make_optimizer])."""

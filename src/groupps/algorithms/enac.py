@@ -25,12 +25,17 @@ class ENACConfig(IsotropicConfig):
 
     Attributes
     ----------
-    variance : static exploration variance per controller entry
-    learning_rate : step size on the natural gradient (paper: 0.5)
-    keep : with ``selection="best"``, the number of best rollouts the gradient is estimated from
-    selection : ``"all"`` estimates the gradient from every rollout; ``"best"`` from the ``keep``
+    variance
+        static exploration variance per controller entry
+    learning_rate
+        step size on the natural gradient (paper: 0.5)
+    keep
+        with ``selection="best"``, the number of best rollouts the gradient is estimated from
+    selection
+        ``"all"`` estimates the gradient from every rollout; ``"best"`` from the ``keep``
         best, as the paper does for every method, which biases the regression (a truncated sample)
-    population_size : see :class:`~groupps.algorithms.base.Config`
+    population_size
+        see [`Config`][groupps.algorithms.base.Config]
     """
 
     variance: float = 1.0
@@ -63,7 +68,14 @@ def natural_gradient(mean: Array, controllers: Array, returns: Array, variance: 
 
     Parameters
     ----------
-    mean : (D, p), controllers : (H, D, p), returns : (H,), variance : exploration variance
+    mean
+        (D, p)
+    controllers
+        (H, D, p)
+    returns
+        (H,)
+    variance
+        exploration variance
 
     Returns
     -------
@@ -81,11 +93,15 @@ class ENAC(IsotropicSearch):
 
     Parameters
     ----------
-    features : (T, p) time features (only p is used)
-    grouping : a partition of the D action dimensions (only D is used)
-    config : :class:`ENACConfig` (by default the ``default`` profile); keyword arguments change
+    features
+        (T, p) time features (only p is used)
+    grouping
+        a partition of the D action dimensions (only D is used)
+    config
+        `ENACConfig` (by default the ``default`` profile); keyword arguments change
         single settings
-    seed : all randomness comes from it
+    seed
+        all randomness comes from it
     """
 
     config_class = ENACConfig
@@ -120,4 +136,4 @@ class ENAC(IsotropicSearch):
 
 
 OPTIMIZER = ENAC
-"""The registry's class (see :func:`groupps.algorithms.make_optimizer`)."""
+"""The registry's class (see [`groupps.algorithms.make_optimizer`][groupps.algorithms.make_optimizer])."""

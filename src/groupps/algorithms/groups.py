@@ -28,30 +28,40 @@ USES_GROUPS = True
 
 @dataclass(frozen=True, kw_only=True)
 class GrouPSConfig(LatentSearchConfig):
-    """GrouPS's settings: the latent search's (:class:`~groupps.algorithms.latent_search.LatentSearchConfig`)
+    """GrouPS's settings: the latent search's
+    ([`LatentSearchConfig`][groupps.algorithms.latent_search.LatentSearchConfig])
     and the Variational Bayes fit's. The defaults are the ``default`` profile (``docs/exploration.md``).
 
     Attributes
     ----------
-    a_tau, b_tau : Gamma prior (shape, rate) on each group's noise precision tau_m
-    a_alpha, b_alpha : Gamma prior on the ARD precisions alpha_mk of W
-    prior_variance : sigma^2, variance of the prior on M around the previous M
-    relative_priors : ``b_tau``, ``b_alpha`` and ``prior_variance`` are in units of
+    a_tau, b_tau
+        Gamma prior (shape, rate) on each group's noise precision tau_m
+    a_alpha, b_alpha
+        Gamma prior on the ARD precisions alpha_mk of W
+    prior_variance
+        sigma^2, variance of the prior on M around the previous M
+    relative_priors
+        ``b_tau``, ``b_alpha`` and ``prior_variance`` are in units of
         ``initial_variance``: the prior mean of every noise variance is then the starting variance
         whatever the task's units, and the search is the same on a task whose controllers are
         rescaled (``docs/valley.md``). False (the paper's) takes them as they are, in the units of
         the paper's bimanual task, where they pull the noise towards variance 1 on a task that
         starts far below it
-    inner_iterations : maximum VB sweeps per update (paper: 20)
-    tol : stop the sweeps when the ELBO rises by at most ``tol * max(1, |ELBO|)``; None runs all
-    rotation : run the rotation step in every VB sweep (:func:`~groupps.algorithms.vb.rotate`):
+    inner_iterations
+        maximum VB sweeps per update (paper: 20)
+    tol
+        stop the sweeps when the ELBO rises by at most ``tol * max(1, |ELBO|)``; None runs all
+    rotation
+        run the rotation step in every VB sweep (`rotate`):
         the ARD then prunes surplus factors and separates group-specific ones
-    max_latent_dim : grow K up to this: after an update in which every factor is active
-        (:func:`~groupps.algorithms.activity.effective_latent_dim` equals K), a factor is added with
+    max_latent_dim
+        grow K up to this: after an update in which every factor is active
+        (`effective_latent_dim` equals K), a factor is added with
         N(0, 1/tau_m) weights in group m, at the scale of the noise it then explores in place of;
         None keeps K fixed
-    ard_rank : None for the Gamma ARD; r for the log-linear ARD of the paper's Eq. 11 with rank r
-        (:class:`~groupps.algorithms.vb.LowRankARD`; its fit runs the NumPy sweeps, several times
+    ard_rank
+        None for the Gamma ARD; r for the log-linear ARD of the paper's Eq. 11 with rank r
+        (`LowRankARD`; its fit runs the NumPy sweeps, several times
         slower)
     """
 
@@ -124,7 +134,7 @@ variance and weights chosen here (``docs/fig4.md``); ``rotation``, ``classic`` w
 step in every VB sweep; ``adaptive``, ``classic`` with rank weights and step-size adaptation;
 ``unmirrored``, the default without mirrored sampling; ``memory``, ``unmirrored`` without the
 shrinkage; ``progress``, the default with the levers that let the latent space learn the direction of
-progress (:data:`~groupps.algorithms.latent_search.PROGRESS`, ``docs/valley.md``). The default and
+progress (`PROGRESS`, ``docs/valley.md``). The default and
 the profiles built on it state the priors in units of the starting variance (``relative_priors``);
 ``paper``, ``classic`` and those built on it take them as the paper does."""
 
@@ -135,17 +145,22 @@ def profile(name: str) -> GrouPSConfig:
 
 
 class GrouPS(LatentSearch):
-    """Group Factor Policy Search: the latent search (:class:`~groupps.algorithms.latent_search.LatentSearch`)
-    with the model fitted by Variational Bayes (:mod:`groupps.algorithms.vb`) under its priors, and
-    ``alpha = E[alpha]``, the ARD precisions of W per group.
+    """Group Factor Policy Search: the latent search
+    ([`LatentSearch`][groupps.algorithms.latent_search.LatentSearch]) with the model fitted by
+    Variational Bayes (`groupps.algorithms.vb`) under its priors, and ``alpha = E[alpha]``, the ARD
+    precisions of W per group.
 
     Parameters
     ----------
-    features : (T, p) time features of the task
-    grouping : a partition of the D action dimensions (a Grouping or lists of indices)
-    config : :class:`GrouPSConfig`, by default the ``default`` profile (``profile(name)`` gives the
+    features
+        (T, p) time features of the task
+    grouping
+        a partition of the D action dimensions (a Grouping or lists of indices)
+    config
+        `GrouPSConfig`, by default the ``default`` profile (``profile(name)`` gives the
         others); keyword arguments change single settings of it
-    seed : all randomness (initial W and the exploration) comes from it
+    seed
+        all randomness (initial W and the exploration) comes from it
 
     Examples
     --------
@@ -216,4 +231,4 @@ class GrouPS(LatentSearch):
 
 
 OPTIMIZER = GrouPS
-"""The registry's class (see :func:`groupps.algorithms.make_optimizer`)."""
+"""The registry's class (see [`groupps.algorithms.make_optimizer`][groupps.algorithms.make_optimizer])."""

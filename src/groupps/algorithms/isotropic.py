@@ -22,8 +22,10 @@ class IsotropicConfig(Config):
 
     Attributes
     ----------
-    variance : the static exploration variance of every controller entry
-    population_size : see :class:`~groupps.algorithms.base.Config`
+    variance
+        the static exploration variance of every controller entry
+    population_size
+        see [`Config`][groupps.algorithms.base.Config]
     """
 
     exploration_setting = "variance"
@@ -37,7 +39,7 @@ class IsotropicConfig(Config):
 class MeanSearch(Optimizer):
     """An optimiser whose state is a mean controller (D, p), starting at 0, and its generator;
     subclasses draw around it and update it. Built as every optimiser (see
-    :class:`~groupps.algorithms.base.Optimizer`)."""
+    [`Optimizer`][groupps.algorithms.base.Optimizer])."""
 
     def __init__(self, *args: Any, **kwargs: Any) -> None:
         super().__init__(*args, **kwargs)

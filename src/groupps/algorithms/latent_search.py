@@ -34,64 +34,81 @@ class LatentSearchConfig(Config):
 
     Attributes
     ----------
-    latent_dim : K, the number of factors
-    keep : rollouts used for the update, the best by return
-    initial_variance : variance of every entry of E at the start (1/tau); W starts with
+    latent_dim
+        K, the number of factors
+    keep
+        rollouts used for the update, the best by return
+    initial_variance
+        variance of every entry of E at the start (1/tau); W starts with
         N(0, initial_variance / K) entries, so the latent part has the same variance
-    resize : c in W <- c E[W], tau <- E[tau] / c after every update
-    inner_iterations : sweeps (VB) or iterations (EM) per update
-    weight_total : ``"one"``: weights of the kept rollouts sum to 1 (paper Eq. 27);
+    resize
+        c in W <- c E[W], tau <- E[tau] / c after every update
+    inner_iterations
+        sweeps (VB) or iterations (EM) per update
+    weight_total
+        ``"one"``: weights of the kept rollouts sum to 1 (paper Eq. 27);
         ``"kept"``: each kept rollout counts as a full observation
-    weights : ``"rank"``: CMA-ES's weights by rank (:func:`~groupps.weighting.rank_weights`),
+    weights
+        ``"rank"``: CMA-ES's weights by rank (`rank_weights`),
         invariant to any monotone transform of the returns; ``"returns"``: kept rollouts weighted
         by their returns (the paper's)
-    step_size : ``"csa"``: a global scale sigma on W Z + E, adapted by cumulative
-        step-size adaptation on the path of mean shifts (:mod:`groupps.algorithms.step_size`). The
+    step_size
+        ``"csa"``: a global scale sigma on W Z + E, adapted by cumulative
+        step-size adaptation on the path of mean shifts (`groupps.algorithms.step_size`). The
         fit then sees the rollouts at unit scale, ``M + (K - M) / sigma``, and the mean moves by
         sigma times the fitted shift; or ``"none"`` (the paper's)
-    memory : None (the paper's), or the rate c in (0, 1] of a memory of the exploration: W and tau (and alpha)
+    memory
+        None (the paper's), or the rate c in (0, 1] of a memory of the exploration: W and tau (and alpha)
         are then fitted, with M pinned at 0, to the kept rollouts' steps around the fitted M of this
         iteration and of earlier ones, an earlier iteration's weight decayed by (1 - c) per
         iteration (``docs/exploration.md``; the steps are remembered by their second moment,
-        :mod:`groupps.algorithms.memory`); M still comes from this iteration's fit
-    memory_shrinkage : with a memory, fit W, tau and alpha to its moment shrunk towards each group's
+        `groupps.algorithms.memory`); M still comes from this iteration's fit
+    memory_shrinkage
+        with a memory, fit W, tau and alpha to its moment shrunk towards each group's
         mean variance by the OAS weight of the memory's effective number of samples
-        (:meth:`~groupps.algorithms.memory.StepMemory.shrunk_moment`), so that with more dimensions
+        (`shrunk_moment`), so that with more dimensions
         than the remembered steps can pin down the factors do not fit sampling noise; without a
         memory it has nothing to shrink and changes nothing
-    mirrored : draw half of every population and mirror it: the controllers are
+    mirrored
+        draw half of every population and mirror it: the controllers are
         ``M + sigma (W Z + E)`` and ``M - sigma (W Z + E)`` for the same ``Z`` and ``E`` (with an odd
         population one draw is not mirrored). Mirrored sampling (Brockhoff, Auger, Hansen, Arnold &
         Hohm, PPSN 2010; with weighted recombination Auger, Brockhoff & Hansen, GECCO 2011; the
         symmetric sampling of PGPE, Sehnke et al., Neural Networks 2010) lowers the noise that the
         draws' own spread puts into the mean's shift. With ``step_size="csa"`` the path counts how
-        the pairs cancel (:func:`~groupps.algorithms.step_size.mirrored_sample_size`). False (the
+        the pairs cancel (`mirrored_sample_size`). False (the
         paper's) draws every controller afresh
-    mean_start : where the fit's M starts: ``"previous"`` (the paper's), at the current M, or
+    mean_start
+        where the fit's M starts: ``"previous"`` (the paper's), at the current M, or
         ``"kept"``, at the weighted mean of the kept controllers. The mean-field fit updates M and
         the latents in turn, and along a factor whose variance is lambda times the noise's each
         sweep moves M by only about 1 / (1 + lambda) of the way: started at the previous M, M lags
         behind the kept rollouts along the strong factors, where the search makes its progress
         (``docs/valley.md``). Both starts reach the same fixed point
-    memory_centre : with a memory, the centre of the steps it remembers: ``"fitted"``, this
+    memory_centre
+        with a memory, the centre of the steps it remembers: ``"fitted"``, this
         iteration's fitted M (selection has shrunk the spread along the step the mean just took),
         or ``"previous"``, the M that drew them (as CMA-ES's rank-mu update), so that the direction
         the search moves in enters W
-    path_weight : with a memory, the share beta in [0, 1) of an iteration's remembered moment that
+    path_weight
+        with a memory, the share beta in [0, 1) of an iteration's remembered moment that
         comes from the evolution path of the mean's shifts instead of from the steps: the moment
         added is ``(1 - beta) S_steps + beta sum(w) P C P^T`` (``C`` the features' metric), so
         that the consistent direction of progress, which no single iteration's noisy shift shows,
         enters W; 0 keeps no path
-    path_rate : c_c in (0, 1], the path's rate: ``P <- (1 - c_c) P + sqrt(c_c (2 - c_c) mu_eff)
+    path_rate
+        c_c in (0, 1], the path's rate: ``P <- (1 - c_c) P + sqrt(c_c (2 - c_c) mu_eff)
         shift``, so that under random selection P is distributed as one draw of the exploration
         (Hansen's rank-one update)
-    state_fit : with state features (``features`` given to :meth:`~LatentSearch.tell`):
+    state_fit
+        with state features (``features`` given to `tell`):
         ``"controllers"`` fits the kept controllers in the mean metric of the features they saw
-        (:meth:`~groupps.algorithms.vb.GFAData.from_controllers`), so that M stays between the
+        ([`from_controllers`][groupps.algorithms.vb.GFAData.from_controllers]), so that M stays between the
         previous M and the kept controllers; ``"actions"`` fits the actions ``K_h phi_ht`` step by
         step (the regression that, on ill-conditioned features, can put M far from every kept
         controller). Time features are not affected.
-    population_size : see :class:`~groupps.algorithms.base.Config`
+    population_size
+        see [`Config`][groupps.algorithms.base.Config]
     """
 
     exploration_setting = "initial_variance"
@@ -169,10 +186,10 @@ class LatentSearch(Optimizer):
     """Controllers ``M + sigma (W Z + E)`` (D, p), the model fitted to the best ``keep`` rollouts.
 
     ``Z`` (K, p) has N(0, 1) entries and group m's rows of ``E`` have N(0, 1/tau_m) entries.
-    :meth:`tell` keeps the best ``keep`` rollouts, fits the model to them (:meth:`_fit`, started at
+    `tell` keeps the best ``keep`` rollouts, fits the model to them (`_fit`, started at
     the current parameters) and sets ``M = E[M]``, ``W = resize E[W]``, ``tau = E[tau] / resize``.
-    Built as every optimiser (see :class:`~groupps.algorithms.base.Optimizer`), with the settings
-    of :class:`LatentSearchConfig`; all randomness (initial W and the exploration) comes from the
+    Built as every optimiser (see [`Optimizer`][groupps.algorithms.base.Optimizer]), with the settings
+    of `LatentSearchConfig`; all randomness (initial W and the exploration) comes from the
     seed.
     """
 
@@ -207,7 +224,7 @@ class LatentSearch(Optimizer):
         self.alpha: Array = np.ones((g, k))
         self.posterior: vb.GFAPosterior | None = None
         """The posterior of the last update (with time features, its ``z_mean`` is over the virtual
-        steps of :meth:`~groupps.algorithms.vb.GFAData.from_controllers`)."""
+        steps of [`from_controllers`][groupps.algorithms.vb.GFAData.from_controllers])."""
 
     @property
     def mean(self) -> Array:
@@ -293,7 +310,7 @@ class LatentSearch(Optimizer):
     def _shift_sample_size(self, steps: Array, index: NDArray[np.intp], weights: Array) -> float:
         """mu_eff of the mean's shift for CSA, from the weights of the kept rows ``index`` of the
         told steps around the mean that drew them (H, D, p); mirrored, counting the mirrors among
-        them (:func:`~groupps.algorithms.step_size.mirrored_sample_size`)."""
+        them (`mirrored_sample_size`)."""
         if not self.config.mirrored:
             return effective_sample_size(weights)
         told_weights = np.zeros(steps.shape[0])
@@ -343,8 +360,8 @@ class LatentSearch(Optimizer):
 
     def state(self) -> dict[str, Any]:
         """The base state with M, W, tau, alpha, K, the step size's state and the memory (not the
-        last :attr:`posterior`, a diagnostic that the next update does not use: it is None after
-        :meth:`load`)."""
+        last `posterior`, a diagnostic that the next update does not use: it is None after
+        `load`)."""
         step = self.step_size
         return {
             **super().state(),

@@ -2,14 +2,14 @@
 iteration's weight forgotten by a factor (1 - c) per iteration, as the data of one fit.
 
 A fit with M fixed at 0 sees its data only through three sums over the steps, each linear in the
-rollouts' weights (:meth:`~groupps.algorithms.vb.GFAData.from_moment`): the weighted second moment
+rollouts' weights ([`from_moment`][groupps.algorithms.vb.GFAData.from_moment]): the weighted second moment
 of the steps (D, D), the weighted step count and the weighted sum of log(2 pi s). Decaying every
 remembered rollout's weight by (1 - c) therefore decays the sums by (1 - c), and the memory holds
 the sums instead of the steps: D x D numbers, whatever the number of iterations it remembers.
 
 With more dimensions than the remembered steps can pin down, the moment's top eigenvalues are
-inflated by sampling noise, and the factors fit that noise. :meth:`StepMemory.as_data` can shrink
-the moment towards each group's mean variance by the OAS weight (:func:`oas_weight`) of the
+inflated by sampling noise, and the factors fit that noise. `StepMemory.as_data` can shrink
+the moment towards each group's mean variance by the OAS weight (`oas_weight`) of the
 memory's effective number of samples, which the memory counts from decayed sums of the rollouts'
 weights and of their squares.
 """
@@ -50,13 +50,18 @@ class StepMemory:
 
     Attributes
     ----------
-    rate : c, in (0, 1]
-    moment : (D, D) sum of omega_h / s_ht a_ht a_ht^T (:meth:`~groupps.algorithms.vb.GFAData.step_moment`)
-    weighted_steps : sum of omega_h over the steps
-    log_2pi_s : sum of omega_h log(2 pi s_ht) over the steps
-    rollout_weights, rollout_weight_squares : the remembered rollouts' sum of omega_h and of
+    rate
+        c, in (0, 1]
+    moment
+        (D, D) sum of omega_h / s_ht a_ht a_ht^T ([`step_moment`][groupps.algorithms.vb.GFAData.step_moment])
+    weighted_steps
+        sum of omega_h over the steps
+    log_2pi_s
+        sum of omega_h log(2 pi s_ht) over the steps
+    rollout_weights, rollout_weight_squares
+        the remembered rollouts' sum of omega_h and of
         omega_h^2, each rollout's decayed by (1 - c) and (1 - c)^2 per iteration, for
-        :meth:`effective_samples`
+        `effective_samples`
     """
 
     rate: float
@@ -95,7 +100,7 @@ class StepMemory:
 
     def shrunk_moment(self, grouping: Grouping, n_features: int) -> Array:
         """The moment shrunk towards each group's mean variance, ``(1 - lambda) S + lambda T`` with
-        :func:`oas_weight` of the per-step covariance and :meth:`effective_samples`, shape (D, D)."""
+        `oas_weight` of the per-step covariance and `effective_samples`, shape (D, D)."""
         covariance = self.moment / self.weighted_steps
         weight = oas_weight(covariance, self.effective_samples(n_features))
         variances = np.diag(covariance)
@@ -109,7 +114,7 @@ class StepMemory:
     ) -> vb.GFAData:
         """The memory as the data of a fit with M at 0, rescaled to ``weighted_steps`` (one
         iteration's count), so that the priors weigh as much as in a fit to one iteration; with
-        ``shrink``, of the :meth:`shrunk_moment`."""
+        ``shrink``, of the `shrunk_moment`."""
         scale = weighted_steps / self.weighted_steps
         moment = self.shrunk_moment(grouping, n_features) if shrink else self.moment
         return vb.GFAData.from_moment(
@@ -127,7 +132,7 @@ class StepMemory:
 
     @classmethod
     def read(cls, state: StateReader, rate: float, action_dim: int) -> StepMemory:
-        """The memory at ``rate`` in ``state`` (as :meth:`state` writes it), checked."""
+        """The memory at ``rate`` in ``state`` (as `state` writes it), checked."""
         moment = state.array("moment", (action_dim, action_dim))
         if not np.allclose(moment, moment.T) or np.linalg.eigvalsh(moment).min() < -1e-8 * max(
             1.0, float(np.abs(moment).max())

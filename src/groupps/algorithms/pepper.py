@@ -27,7 +27,8 @@ USES_GROUPS = False  # one group by construction
 @dataclass(frozen=True, kw_only=True)
 class PePPErConfig(LatentSearchConfig):
     """PePPEr's settings: the latent search's
-    (:class:`~groupps.algorithms.latent_search.LatentSearchConfig`, so that the exploration levers
+    ([`LatentSearchConfig`][groupps.algorithms.latent_search.LatentSearchConfig], so that the exploration
+    levers
     compare fairly with GrouPS's), ``inner_iterations`` being EM iterations per update. The
     defaults are the ``default`` profile (``docs/exploration.md``)."""
 
@@ -48,13 +49,13 @@ PROFILES: dict[str, PePPErConfig] = {
 }
 """``paper``: resize sqrt(1.09), 20 EM iterations, 6 latent dimensions, initial variance 10^1.5;
 ``default``, ``classic``, ``adaptive``, ``unmirrored``, ``memory`` and ``progress``: GrouPS's
-exploration levers of the profiles of those names (:data:`groupps.algorithms.groups.PROFILES`) with
+exploration levers of the profiles of those names (`groupps.algorithms.groups.PROFILES`) with
 PePPEr's initial variance, so that PePPEr and GrouPS compare with the same exploration
 (``docs/exploration.md``)."""
 
 
 MIN_NOISE_VARIANCE = 1e-100
-"""The floor of PePPEr's maximum-likelihood noise variance (see :func:`em_step`)."""
+"""The floor of PePPEr's maximum-likelihood noise variance (see `em_step`)."""
 
 
 def em_step(post: vb.GFAPosterior, data: vb.GFAData, fit_mean: bool = True) -> vb.GFAPosterior:
@@ -78,16 +79,20 @@ def em_step(post: vb.GFAPosterior, data: vb.GFAData, fit_mean: bool = True) -> v
 
 
 class PePPEr(LatentSearch):
-    """PePPEr: the latent search (:class:`~groupps.algorithms.latent_search.LatentSearch`) with one
+    """PePPEr: the latent search ([`LatentSearch`][groupps.algorithms.latent_search.LatentSearch]) with one
     group and an EM fit.
 
     Parameters
     ----------
-    features : (T, p) time features
-    grouping : only its number of action dimensions D is used: PePPEr has one group
-    config : :class:`PePPErConfig` (by default the ``default`` profile); keyword arguments change
+    features
+        (T, p) time features
+    grouping
+        only its number of action dimensions D is used: PePPEr has one group
+    config
+        `PePPErConfig` (by default the ``default`` profile); keyword arguments change
         single settings
-    seed : all randomness comes from it
+    seed
+        all randomness comes from it
     """
 
     config_class = PePPErConfig
@@ -125,4 +130,4 @@ class PePPEr(LatentSearch):
 
 
 OPTIMIZER = PePPEr
-"""The registry's class (see :func:`groupps.algorithms.make_optimizer`)."""
+"""The registry's class (see [`groupps.algorithms.make_optimizer`][groupps.algorithms.make_optimizer])."""

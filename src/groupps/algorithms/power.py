@@ -24,9 +24,12 @@ class PoWERConfig(IsotropicConfig):
 
     Attributes
     ----------
-    variance : static exploration variance per controller entry (default: see ``docs/fig4.md``)
-    keep : rollouts used for the update (importance sampling: the best by return)
-    population_size : see :class:`~groupps.algorithms.base.Config`
+    variance
+        static exploration variance per controller entry (default: see ``docs/fig4.md``)
+    keep
+        rollouts used for the update (importance sampling: the best by return)
+    population_size
+        see [`Config`][groupps.algorithms.base.Config]
     """
 
     variance: float = 0.35
@@ -50,7 +53,12 @@ def power_update(mean: Array, controllers: Array, returns: Array, keep: int) -> 
 
     Parameters
     ----------
-    mean : (D, p), controllers : (H, D, p), returns : (H,) positive
+    mean
+        (D, p)
+    controllers
+        (H, D, p)
+    returns
+        (H,) positive
     """
     index, weights = best_rollouts(returns, keep, "one")
     return mean + np.einsum("h,hdp->dp", weights, controllers[index] - mean)
@@ -61,11 +69,15 @@ class PoWER(IsotropicSearch):
 
     Parameters
     ----------
-    features : (T, p) time features (only p is used)
-    grouping : a partition of the D action dimensions (only D is used: PoWER has no groups)
-    config : :class:`PoWERConfig` (by default the ``default`` profile); keyword arguments change
+    features
+        (T, p) time features (only p is used)
+    grouping
+        a partition of the D action dimensions (only D is used: PoWER has no groups)
+    config
+        `PoWERConfig` (by default the ``default`` profile); keyword arguments change
         single settings
-    seed : all randomness comes from it
+    seed
+        all randomness comes from it
     """
 
     config_class = PoWERConfig
@@ -94,4 +106,4 @@ class PoWER(IsotropicSearch):
 
 
 OPTIMIZER = PoWER
-"""The registry's class (see :func:`groupps.algorithms.make_optimizer`)."""
+"""The registry's class (see [`groupps.algorithms.make_optimizer`][groupps.algorithms.make_optimizer])."""

@@ -42,9 +42,9 @@ def mirrored_sample_size(steps: Array, weights: Array) -> float:
     (w_a - w_b) s to the shift, so its variance is ``sum over pairs (w_a - w_b)^2 + sum over the
     unpaired w^2`` (times the steps' covariance) instead of ``sum w^2``, and CSA, which expects
     ``1 / mu_eff``, would otherwise see short paths and shrink sigma when nothing is selected.
-    Returns ``(sum w)^2`` over that variance; with no mirrors, :func:`effective_sample_size`. When
+    Returns ``(sum w)^2`` over that variance; with no mirrors, `effective_sample_size`. When
     the variance is 0 (every kept mirror's pair kept with the same weight) the shift is exactly 0
-    whatever mu_eff is, and it returns :func:`effective_sample_size`, so that CSA's constants stay
+    whatever mu_eff is, and it returns `effective_sample_size`, so that CSA's constants stay
     finite."""
     flat = np.asarray(steps, dtype=np.float64).reshape(len(steps), -1)
     w = np.asarray(weights, dtype=np.float64)
@@ -63,7 +63,7 @@ def mirrored_sample_size(steps: Array, weights: Array) -> float:
 
 
 def _searched_mirror_terms(flat: Array, w: Array, norms: Array) -> list[float]:
-    """The variance terms of :func:`mirrored_sample_size` for steps (H, n) in any order (reused or
+    """The variance terms of `mirrored_sample_size` for steps (H, n) in any order (reused or
     foreign ones): ``(w_a - w_b)^2`` for each pair, ``w^2`` for each unpaired step, in the order of
     each pair's first step. Candidates come from the cosine (one matrix product), each checked
     directly."""
@@ -105,8 +105,10 @@ class CumulativeStepSize:
     Attributes
     ----------
     dimension : n
-    sigma : the current global scale (1 at the start)
-    path : (n,) the evolution path p
+    sigma
+        the current global scale (1 at the start)
+    path
+        (n,) the evolution path p
     """
 
     dimension: int

@@ -9,7 +9,7 @@ group m of the action dimensions::
 
 Every likelihood term of rollout h (and the prior of its latent z_h) is multiplied by its weight
 omega_h. The mean-field posterior is q(M) q(W) q(Z) q(alpha) q(tau); each ``update_*`` function
-returns the coordinate-wise optimum of :func:`elbo` for its factor, the others held fixed.
+returns the coordinate-wise optimum of `elbo` for its factor, the others held fixed.
 
 Gamma distributions are in the (shape, rate) parameterisation throughout.
 
@@ -40,7 +40,7 @@ class ConvergenceWarning(UserWarning):
 
 
 class Hyperparameters(TypedDict):
-    """The prior's scalars (see :class:`Priors`)."""
+    """The prior's scalars (see `Priors`)."""
 
     sigma2: float
     a_alpha: float
@@ -51,7 +51,7 @@ class Hyperparameters(TypedDict):
 
 PAPER_PRIORS = Hyperparameters(sigma2=100.0, a_alpha=1.0, b_alpha=1.0, a_tau=1000.0, b_tau=1000.0)
 """The paper's hyperparameters (GrouPS's ``paper`` profile). The ``default`` profile and
-:func:`fit_group_factor_analysis` set their own, each in one place."""
+`fit_group_factor_analysis` set their own, each in one place."""
 
 
 @dataclass(frozen=True)
@@ -60,13 +60,19 @@ class Priors:
 
     Attributes
     ----------
-    m_prior : (D, p) mean of the prior on M (GrouPS: the previous policy's M)
-    sigma2 : variance of the prior on every entry of M
-    a_alpha, b_alpha : shape and rate of the Gamma prior on each alpha_mk
-    a_tau, b_tau : shape and rate of the Gamma prior on each tau_m
-    ard_rank : None for the Gamma ARD; r for the log-linear ARD of the paper's Eq. 11,
-        log alpha = U V^T + offsets with U (G, r) and V (K, r) point estimates (:class:`LowRankARD`)
-    ard_strength : lambda of the Gaussian prior N(0, 1/lambda) on U's and V's entries
+    m_prior
+        (D, p) mean of the prior on M (GrouPS: the previous policy's M)
+    sigma2
+        variance of the prior on every entry of M
+    a_alpha, b_alpha
+        shape and rate of the Gamma prior on each alpha_mk
+    a_tau, b_tau
+        shape and rate of the Gamma prior on each tau_m
+    ard_rank
+        None for the Gamma ARD; r for the log-linear ARD of the paper's Eq. 11,
+        log alpha = U V^T + offsets with U (G, r) and V (K, r) point estimates (`LowRankARD`)
+    ard_strength
+        lambda of the Gaussian prior N(0, 1/lambda) on U's and V's entries
     """
 
     m_prior: Array
@@ -99,26 +105,46 @@ def _check_weights(weights: ArrayLike, n: int) -> Array:
 class GFAData:
     """Weighted observations and the statistics every update reuses.
 
-    Build it with :meth:`GFAData.build`.
+    Build it with `GFAData.build`.
 
     Attributes
     ----------
-    actions : (N, T, D)
-    features : (N, T, p) (a broadcast view when the features are shared by all rollouts)
-    weights : (N,) omega_h
-    grouping : the partition of the D action dimensions
-    step_weight : (N, T) omega_h / s_ht
-    weighted_steps : T * sum_h omega_h, the weighted count of time steps
-    feature_gram : (p, p) sum_h omega_h sum_t phi_ht phi_ht^T / s_ht
-    gram_eigenvalues : (p,), gram_eigenvectors : (p, p) of feature_gram: every group's q(M)
+    actions
+        (N, T, D)
+    features
+        (N, T, p) (a broadcast view when the features are shared by all rollouts)
+    weights
+        (N,) omega_h
+    grouping
+        the partition of the D action dimensions
+    step_weight
+        (N, T) omega_h / s_ht
+    weighted_steps
+        T * sum_h omega_h, the weighted count of time steps
+    feature_gram
+        (p, p) sum_h omega_h sum_t phi_ht phi_ht^T / s_ht
+    gram_eigenvalues
+        (p,)
+    gram_eigenvectors
+        (p, p) of feature_gram: every group's q(M)
         precision I / sigma2 + tau_m feature_gram shares these eigenvectors
-    log_2pi_s : sum_h omega_h sum_t log(2 pi s_ht)
-    flat_actions : (N T, D), flat_features : (N T, p), flat_step_weight : (N T,): rollouts and steps
+    log_2pi_s
+        sum_h omega_h sum_t log(2 pi s_ht)
+    flat_actions
+        (N T, D)
+    flat_features
+        (N T, p)
+    flat_step_weight
+        (N T,): rollouts and steps
         flattened into one axis, so that the sums over them are matrix products
-    group_order : (D,) the action dimensions sorted by group; group_starts : (G,) where each group
-        begins in that order (for :meth:`group_sum`)
-    virtual_steps : (p, p) the features of the virtual steps of data built by
-        :meth:`from_controllers` (its controllers' actions are ``virtual_steps @ K_h^T``), else None
+    group_order
+        (D,) the action dimensions sorted by group
+    group_starts
+        (G,) where each group
+        begins in that order (for `group_sum`)
+    virtual_steps
+        (p, p) the features of the virtual steps of data built by
+        `from_controllers` (its controllers' actions are ``virtual_steps @ K_h^T``), else None
     """
 
     actions: Array
@@ -150,10 +176,14 @@ class GFAData:
 
         Parameters
         ----------
-        actions : (N, T, D)
-        features : (T, p) shared by all rollouts, or (N, T, p)
-        weights : (N,) non-negative, finite, not all zero
-        groups : a :class:`~groupps.grouping.Grouping` or lists of action indices
+        actions
+            (N, T, D)
+        features
+            (T, p) shared by all rollouts, or (N, T, p)
+        weights
+            (N,) non-negative, finite, not all zero
+        groups
+            a [`Grouping`][groupps.grouping.Grouping] or lists of action indices
         """
         a = np.asarray(actions, dtype=np.float64)
         if a.ndim != 3:
@@ -212,9 +242,14 @@ class GFAData:
 
         Parameters
         ----------
-        controllers : (N, D, p)
-        features : (T, p) shared by all rollouts, or (N, T, p) per rollout
-        weights : (N,), groups : as for :meth:`build`
+        controllers
+            (N, D, p)
+        features
+            (T, p) shared by all rollouts, or (N, T, p) per rollout
+        weights
+            (N,)
+        groups
+            as for `build`
         """
         k = np.asarray(controllers, dtype=np.float64)
         if k.ndim != 3:
@@ -249,10 +284,10 @@ class GFAData:
         )
 
     def with_controllers(self, controllers: ArrayLike) -> GFAData:
-        """The data of other controllers (N, D, p) of the same rollouts: what :meth:`from_controllers`
+        """The data of other controllers (N, D, p) of the same rollouts: what `from_controllers`
         gives for them with this data's features and weights, to the last bit, without computing
         the features' statistics again (the latent search fits the kept rollouts and then their
-        steps around the fitted mean). Only for data built by :meth:`from_controllers`."""
+        steps around the fitted mean). Only for data built by `from_controllers`."""
         if self.virtual_steps is None:
             raise ValueError("only data built by GFAData.from_controllers takes other controllers")
         k = np.asarray(controllers, dtype=np.float64)
@@ -273,7 +308,7 @@ class GFAData:
     ) -> GFAData:
         """Data with no features, for a fit with M fixed at its prior mean: given only the second
         moment of the steps, ``moment = sum_r s_r a_r a_r^T`` (D, D) over the (virtual) steps r with
-        step weights s_r (:meth:`step_moment`), their weighted count and sum of log(2 pi s).
+        step weights s_r (`step_moment`), their weighted count and sum of log(2 pi s).
 
         With the features zero, q(M) stays at its prior, and every update of q(Z), q(W), q(tau),
         q(alpha) and the ELBO is then a sum over steps of quadratic forms in a_r: it sees the steps
@@ -352,7 +387,7 @@ class GFAData:
     def step_moment(self) -> Array:
         """sum over rollouts h and steps t of omega_h / s_ht a_ht a_ht^T, shape (D, D): with the
         step count and ``log_2pi_s``, all that a fit with M at 0 sees of the data
-        (:meth:`from_moment`)."""
+        (`from_moment`)."""
         return (self.flat_actions * self.flat_step_weight[:, None]).T @ self.flat_actions
 
 
@@ -364,7 +399,14 @@ class LowRankARD:
 
     Attributes
     ----------
-    u : (G, r), v : (K, r), group_offset : (G,), factor_offset : (K,)
+    u
+        (G, r)
+    v
+        (K, r)
+    group_offset
+        (G,)
+    factor_offset
+        (K,)
     """
 
     u: Array
@@ -388,17 +430,32 @@ class GFAPosterior:
 
     Attributes
     ----------
-    m_mean : (D, p) means of the rows of M
-    m_cov : (G, p, p) covariance of a row of M in group m (shared by the group's rows)
-    w_mean : (D, K) means of the rows of W
-    w_cov : (G, K, K) covariance of a row of W in group m
-    z_mean : (N, T, K) means of the latent variables
-    z_scale : (K, K) S, with Cov[z_ht] = s_ht S
-    alpha_shape : (G,), alpha_rate : (G, K) q(alpha_mk) = Gamma(shape_m, rate_mk)
-    tau_shape : (G,), tau_rate : (G,) q(tau_m) = Gamma(shape_m, rate_m)
-    elbo : the evidence lower bound after each sweep of the fit that produced this posterior
-    converged : whether that fit stopped because the ELBO's rise fell to its tolerance
-    ard : with the log-linear ARD (``Priors.ard_rank``), its point estimates, which then define
+    m_mean
+        (D, p) means of the rows of M
+    m_cov
+        (G, p, p) covariance of a row of M in group m (shared by the group's rows)
+    w_mean
+        (D, K) means of the rows of W
+    w_cov
+        (G, K, K) covariance of a row of W in group m
+    z_mean
+        (N, T, K) means of the latent variables
+    z_scale
+        (K, K) S, with Cov[z_ht] = s_ht S
+    alpha_shape
+        (G,)
+    alpha_rate
+        (G, K) q(alpha_mk) = Gamma(shape_m, rate_mk)
+    tau_shape
+        (G,)
+    tau_rate
+        (G,) q(tau_m) = Gamma(shape_m, rate_m)
+    elbo
+        the evidence lower bound after each sweep of the fit that produced this posterior
+    converged
+        whether that fit stopped because the ELBO's rise fell to its tolerance
+    ard
+        with the log-linear ARD (``Priors.ard_rank``), its point estimates, which then define
         alpha in place of q(alpha)
     """
 
@@ -505,8 +562,14 @@ def initial_posterior(
 
     Parameters
     ----------
-    m : (D, p), w : (D, K) (must not be all zero: W = 0 is a fixed point of the updates),
-    tau : (G,) positive, alpha : (G, K) positive
+    m
+        (D, p)
+    w
+        (D, K) (must not be all zero: W = 0 is a fixed point of the updates),
+    tau
+        (G,) positive
+    alpha
+        (G, K) positive
     """
     grouping = data.grouping
     d, p = data.actions.shape[2], data.features.shape[2]
@@ -545,7 +608,7 @@ def initial_posterior(
 
 
 def _kernel_data(data: GFAData) -> tuple[Array, Array, Array, NDArray[np.int64], Array]:
-    """The data as :mod:`vb_kernel` takes it: actions (R, D), the feature basis (B, P) (one rollout's
+    """The data as `vb_kernel` takes it: actions (R, D), the feature basis (B, P) (one rollout's
     features when all rollouts share them, else all R rows), step weights (R,), group_of (D,) and the
     group sizes (G,)."""
     shared = data.features.strides[0] == 0  # a broadcast view: every rollout has the same features
@@ -604,7 +667,7 @@ def update_z(post: GFAPosterior, data: GFAData, priors: Priors | None) -> GFAPos
 
 def update_alpha(post: GFAPosterior, data: GFAData, priors: Priors) -> GFAPosterior:
     """q(alpha_mk) = Gamma(a_alpha + D_m / 2, b_alpha + E[w_k^(m)T w_k^(m)] / 2) (Eqs. 12-14), or
-    with ``priors.ard_rank`` the log-linear ARD's point estimates (:func:`update_low_rank_ard`)."""
+    with ``priors.ard_rank`` the log-linear ARD's point estimates (`update_low_rank_ard`)."""
     if priors.ard_rank is not None:
         return update_low_rank_ard(post, data, priors)
     return replace(
@@ -628,7 +691,7 @@ def low_rank_ard_objective(log_alpha: Array, w_sq: Array, sizes: Array) -> tuple
 
 def _low_rank_start(w_sq: Array, sizes: Array, rank: int) -> LowRankARD:
     """The free optimum log(D_m / E|w_k^(m)|^2), double-centred into offsets, its residual truncated
-    to rank r by the SVD: a start for :func:`update_low_rank_ard` that is not the saddle U = V = 0."""
+    to rank r by the SVD: a start for `update_low_rank_ard` that is not the saddle U = V = 0."""
     free = np.log(sizes[:, None] / w_sq)
     grand = free.mean()
     group_offset = free.mean(axis=1) - grand / 2.0
@@ -639,9 +702,9 @@ def _low_rank_start(w_sq: Array, sizes: Array, rank: int) -> LowRankARD:
 
 
 def update_low_rank_ard(post: GFAPosterior, data: GFAData, priors: Priors) -> GFAPosterior:
-    """The log-linear ARD's U, V and offsets (:class:`LowRankARD`) maximising
-    :func:`low_rank_ard_objective` minus the penalty ``ard_strength (|U|^2 + |V|^2) / 2``, by
-    L-BFGS from the previous estimates (or :func:`_low_rank_start`), as Klami et al.'s GFA does."""
+    """The log-linear ARD's U, V and offsets (`LowRankARD`) maximising
+    `low_rank_ard_objective` minus the penalty ``ard_strength (|U|^2 + |V|^2) / 2``, by
+    L-BFGS from the previous estimates (or `_low_rank_start`), as Klami et al.'s GFA does."""
     w_sq = _expected_w_sq(post, data)
     sizes = data.grouping.sizes.astype(np.float64)
     g, k = w_sq.shape
@@ -699,7 +762,7 @@ def update_tau(
 ) -> GFAPosterior:
     """q(tau_m) = Gamma(a_tau + D_m T sum(omega) / 2, b_tau + b'_m / 2) (paper Eq. 25).
 
-    ``squared_residual`` is b'_m if already computed for ``post`` (see :func:`fit_posterior`).
+    ``squared_residual`` is b'_m if already computed for ``post`` (see `fit_posterior`).
     """
     if squared_residual is None:
         squared_residual = expected_squared_residual(post, data)
@@ -726,7 +789,7 @@ def elbo(post: GFAPosterior, data: GFAData, priors: Priors, squared_residual: Ar
     """The evidence lower bound of the weighted model under ``post``.
 
     Every factor must be a proper distribution (covariances positive definite), which holds after
-    one sweep of updates from :func:`initial_posterior`. ``squared_residual`` is b'_m if already
+    one sweep of updates from `initial_posterior`. ``squared_residual`` is b'_m if already
     computed for ``post``'s q(M), q(W) and q(Z). With the log-linear ARD (``post.ard``), alpha's
     terms are those of its point estimates and the KL of q(alpha) is replaced by minus the log prior
     of U and V: the penalised bound that those estimates maximise.
@@ -807,8 +870,14 @@ def rotation_bound(
 
     Parameters
     ----------
-    rotation : (K, K) R, invertible
-    latent_gram : (K, K); expected_wtw : (G, K, K); sizes : (G,) D_m
+    rotation
+        (K, K) R, invertible
+    latent_gram
+        (K, K)
+    expected_wtw
+        (G, K, K)
+    sizes
+        (G,) D_m
 
     Returns
     -------
@@ -838,9 +907,9 @@ def rotation_bound(
 def optimal_rotation(
     post: GFAPosterior, data: GFAData, priors: Priors, max_steps: int = vb_kernel.ROTATION_MAX_STEPS
 ) -> Array:
-    """The R (K, K) that maximises :func:`rotation_bound` for ``post`` (with alpha held fixed under
+    """The R (K, K) that maximises `rotation_bound` for ``post`` (with alpha held fixed under
     the log-linear ARD), searched from R = I by the
-    compiled BFGS of :func:`groupps.algorithms.vb_kernel.optimal_rotation` with at most
+    compiled BFGS of `groupps.algorithms.vb_kernel.optimal_rotation` with at most
     ``max_steps`` steps (CCAGFA uses L-BFGS from R = I too; the tests check this one against
     scipy's)."""
     problem = (
@@ -857,7 +926,7 @@ def optimal_rotation(
 
 def apply_rotation(post: GFAPosterior, rotation: Array) -> GFAPosterior:
     """W <- W R and z <- R^-1 z for R = ``rotation`` (K, K): the means and covariances of q(W) and
-    q(z) transformed accordingly (q(alpha) is left to :func:`update_alpha`)."""
+    q(z) transformed accordingly (q(alpha) is left to `update_alpha`)."""
     inverse = np.linalg.inv(rotation)
     return replace(
         post,
@@ -869,15 +938,15 @@ def apply_rotation(post: GFAPosterior, rotation: Array) -> GFAPosterior:
 
 
 def rotate(post: GFAPosterior, data: GFAData, priors: Priors) -> GFAPosterior:
-    """The rotation step (Luttinen & Ilin 2010; Virtanen et al. 2012): :func:`apply_rotation` with
-    the R of :func:`optimal_rotation`. Followed by :func:`update_alpha` it never lowers the ELBO, and
+    """The rotation step (Luttinen & Ilin 2010; Virtanen et al. 2012): `apply_rotation` with
+    the R of `optimal_rotation`. Followed by `update_alpha` it never lowers the ELBO, and
     it leaves ``E[W] E[z]`` and the expected squared residual unchanged."""
     return apply_rotation(post, optimal_rotation(post, data, priors))
 
 
 def sweep(post: GFAPosterior, data: GFAData, priors: Priors, *, rotation: bool = False) -> GFAPosterior:
-    """Update every factor once, in the order of :data:`UPDATES`; with ``rotation``, :func:`rotate`
-    runs after :func:`update_z` (so that :func:`update_alpha` follows it)."""
+    """Update every factor once, in the order of `UPDATES`; with ``rotation``, `rotate`
+    runs after `update_z` (so that `update_alpha` follows it)."""
     for update in UPDATES:
         if rotation and update is update_alpha:
             post = rotate(post, data, priors)
@@ -897,8 +966,8 @@ def fit_posterior(
     """Sweep until ``max_sweeps`` or until the ELBO rises by at most ``tol * max(1, |ELBO|)``.
 
     With ``tol=None`` exactly ``max_sweeps`` sweeps run and the ELBO is still recorded. The sweeps
-    are :func:`sweep` (with the rotation step if ``rotation``) followed by :func:`elbo`, run compiled
-    (:mod:`groupps.algorithms.vb_kernel`), except with the log-linear ARD (``priors.ard_rank``),
+    are `sweep` (with the rotation step if ``rotation``) followed by `elbo`, run compiled
+    (`groupps.algorithms.vb_kernel`), except with the log-linear ARD (``priors.ard_rank``),
     which runs the NumPy sweeps. The result's ``converged`` says whether the stop fired.
     """
     if max_sweeps < 1:
@@ -960,7 +1029,7 @@ def fit_posterior(
 
 
 def _converged(history: Sequence[float], tol: float | None) -> bool:
-    """The stopping rule of :func:`fit_posterior` after the sweeps whose ELBOs are ``history``."""
+    """The stopping rule of `fit_posterior` after the sweeps whose ELBOs are ``history``."""
     return (
         tol is not None and len(history) > 1 and history[-1] - history[-2] <= tol * max(1.0, abs(history[-1]))
     )
@@ -969,7 +1038,7 @@ def _converged(history: Sequence[float], tol: float | None) -> bool:
 def _fit_numpy(
     post: GFAPosterior, data: GFAData, priors: Priors, *, max_sweeps: int, tol: float | None, rotation: bool
 ) -> GFAPosterior:
-    """:func:`fit_posterior` by the NumPy sweeps."""
+    """`fit_posterior` by the NumPy sweeps."""
     history: list[float] = []
     while len(history) < max_sweeps and not _converged(history, tol):
         post = sweep(post, data, priors, rotation=rotation)
@@ -1006,20 +1075,31 @@ def fit_group_factor_analysis(
 
     Parameters
     ----------
-    actions : (N, T, D)
-    features : (T, p) or (N, T, p)
-    weights : (N,) non-negative; use ones to count every rollout as a full observation
-    groups : a partition of the D action dimensions
-    latent_dim : K >= 1
-    sigma2, a_alpha, b_alpha, a_tau, b_tau : prior hyperparameters (see :class:`Priors`)
-    m_prior : (D, p) prior mean of M, zeros by default
-    max_sweeps, tol : stopping rule (see :func:`fit_posterior`); a :class:`ConvergenceWarning` says
+    actions
+        (N, T, D)
+    features
+        (T, p) or (N, T, p)
+    weights
+        (N,) non-negative; use ones to count every rollout as a full observation
+    groups
+        a partition of the D action dimensions
+    latent_dim
+        K >= 1
+    sigma2, a_alpha, b_alpha, a_tau, b_tau
+        prior hyperparameters (see `Priors`)
+    m_prior
+        (D, p) prior mean of M, zeros by default
+    max_sweeps, tol
+        stopping rule (see `fit_posterior`); a `ConvergenceWarning` says
         when ``max_sweeps`` ran out before the ELBO's rise fell to ``tol``
-    rotation : run the rotation step after every sweep (:func:`rotate`), which lets the ARD prune
+    rotation
+        run the rotation step after every sweep (`rotate`), which lets the ARD prune
         surplus factors and separate group-specific ones within tens of sweeps instead of thousands
-    ard_rank, ard_strength : the log-linear ARD of the paper's Eq. 11 (see :class:`Priors`); with
+    ard_rank, ard_strength
+        the log-linear ARD of the paper's Eq. 11 (see `Priors`); with
         a rank, the NumPy sweeps run (slower than the compiled ones)
-    seed : seeds the random initial W (entries N(0, 1/K))
+    seed
+        seeds the random initial W (entries N(0, 1/K))
 
     Returns
     -------

@@ -1,11 +1,11 @@
-"""The VB sweeps of :func:`groupps.algorithms.vb.fit_posterior`, compiled with numba.
+"""The VB sweeps of `groupps.algorithms.vb.fit_posterior`, compiled with numba.
 
 At the paper's size the arrays are tiny (15 rollouts of 11 virtual steps, D = 12, K = 6), and the
 NumPy form of a sweep spends nearly all its time in the overhead of some 500 calls on them. This is
 the same arithmetic as ``vb.update_m``, ``update_w``, ``update_z``, ``update_alpha``,
-``update_tau`` and ``vb.elbo``, in the same order, on flat arrays: :func:`sweeps` loops over
+``update_tau`` and ``vb.elbo``, in the same order, on flat arrays: `sweeps` loops over
 compiled helpers, one per update, which take the data, the priors and the posterior as named
-bundles (:class:`Data`, :class:`Prior`, :class:`Posterior`); the tests check it against those
+bundles (`Data`, `Prior`, `Posterior`); the tests check it against those
 NumPy updates (and they against a loop-by-loop reference).
 
 Shapes: R rows (rollouts times steps, flattened), D action dimensions, P features, K latent
@@ -198,7 +198,7 @@ def _unit_step_hessian(g):
 
 @njit(cache=True)
 def optimal_rotation(problem, max_steps):
-    """R (K, K) maximising ``vb.rotation_bound`` (``problem`` as for :func:`_rotation_bound`), by
+    """R (K, K) maximising ``vb.rotation_bound`` (``problem`` as for `_rotation_bound`), by
     BFGS on the K^2 entries from R = I with a backtracking (Armijo) line search, the first step of
     length at most 1 and the inverse Hessian scaled after it (Nocedal & Wright, Numerical
     Optimization, Eq. 6.20); at most ``max_steps`` steps."""
@@ -252,7 +252,7 @@ def initial_latents(
     actions, basis, step_weight, group_of, sizes, m_mean, w_mean, w_cov, tau, z_mean, z_scale
 ):
     """q(z) for a posterior at a point (``vb.initial_posterior``), in place on z_mean (R, K) and
-    z_scale (K, K); arguments as for :func:`sweeps`, tau (G,) E[tau]."""
+    z_scale (K, K); arguments as for `sweeps`, tau (G,) E[tau]."""
     n_basis, d, k = basis.shape[0], actions.shape[1], w_mean.shape[1]
     _, _, projection = _latent_scale(w_mean, w_cov, tau, group_of, sizes, z_scale)
     unused = (np.empty((n_basis, d)), np.empty(d), np.empty((d, k)), np.empty((n_basis, k)), np.empty((k, k)))
@@ -310,7 +310,7 @@ class Posterior(NamedTuple):
 class _Work(NamedTuple):
     """Arrays every sweep reuses: q(M)'s spectrum (G, P) in the Gram matrix's eigenbasis and its sums
     (G,) (plain, of logs, times the eigenvalues), q(W)'s precision (K, K) and log-determinants (G,),
-    tau per dimension (D,), and the statistics of :func:`_pass_over_rows`."""
+    tau per dimension (D,), and the statistics of `_pass_over_rows`."""
 
     spectrum: np.ndarray
     spectrum_sums: np.ndarray
@@ -497,10 +497,20 @@ def sweeps(data, prior, post, rotation, max_sweeps, tol, elbo_out):
 
     Parameters
     ----------
-    data : :class:`Data`; prior : :class:`Prior`; post : :class:`Posterior`, updated in place
-    rotation : bool, run the rotation step (``vb.rotate``) after q(z)
-    max_sweeps : int; tol : relative ELBO rise to stop at, negative for never
-    elbo_out : (max_sweeps,) receives the ELBO after each sweep
+    data
+        `Data`
+    prior
+        `Prior`
+    post
+        `Posterior`, updated in place
+    rotation
+        bool, run the rotation step (``vb.rotate``) after q(z)
+    max_sweeps
+        int
+    tol
+        relative ELBO rise to stop at, negative for never
+    elbo_out
+        (max_sweeps,) receives the ELBO after each sweep
 
     Returns
     -------

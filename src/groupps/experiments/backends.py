@@ -2,9 +2,9 @@
 
 A backend maps a picklable function over items and yields the results as they finish. A run's
 numbers never depend on the backend or the number of workers: every run draws its randomness from
-``SeedSequence(seed)`` and runs with one BLAS thread (see :func:`one_blas_thread`). Asked to stop
-(:mod:`groupps.experiments.stopping`), a backend lets the running calls stop after their iteration,
-starts no more and raises :class:`~groupps.experiments.stopping.Interrupted`.
+``SeedSequence(seed)`` and runs with one BLAS thread (see `one_blas_thread`). Asked to stop
+(`groupps.experiments.stopping`), a backend lets the running calls stop after their iteration,
+starts no more and raises `Interrupted`.
 """
 
 from __future__ import annotations
@@ -71,7 +71,7 @@ class ProcessBackend:
     When a worker process dies (SIGKILL, the out-of-memory killer), the pool breaks and every call
     that had not finished is lost with it. The calls are then run again, each in a process of its own
     (at most ``workers`` at a time), so that a call that kills its worker again is known by name; a
-    call is given up after ``retries`` further deaths, and :class:`LostWorkers` names those given up
+    call is given up after ``retries`` further deaths, and `LostWorkers` names those given up
     once the others have finished. ``notify`` receives a line for every call run again. Calls resume
     from whatever they saved (runs: their checkpoints).
     """
@@ -88,7 +88,7 @@ class ProcessBackend:
         self.notify = notify or (lambda line: None)
 
     def _pool(self, workers: int) -> ProcessPoolExecutor:
-        """A pool whose workers stop as :mod:`~groupps.experiments.stopping` says."""
+        """A pool whose workers stop as `stopping` says."""
         return ProcessPoolExecutor(
             max_workers=workers, initializer=stopping.worker_initializer, initargs=(stopping.shared_event(),)
         )
@@ -164,7 +164,7 @@ class RayBackend:
 
     def map_unordered(self, fn: Callable[[Any], Any], items: Iterable[Any]) -> Iterator[Any]:
         """As the process backend: a task whose worker dies is retried by Ray itself (``RETRIES``
-        times), and :class:`LostWorkers` names those still lost once the others have finished."""
+        times), and `LostWorkers` names those still lost once the others have finished."""
         # ray.remote takes functions, not partials
         remote = self.ray.remote(num_cpus=1, max_retries=RETRIES)(_apply)
         names = {}

@@ -35,7 +35,7 @@ def task_entry(name: str) -> dict[str, Any]:
 
 
 def task_catalogue() -> dict[str, Any]:
-    """Every registered task (see :func:`task_entry`) and the patterned forms of task names."""
+    """Every registered task (see `task_entry`) and the patterned forms of task names."""
     return {"tasks": [task_entry(name) for name in TASKS], "forms": dict(TASK_FORMS)}
 
 

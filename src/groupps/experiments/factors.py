@@ -1,7 +1,7 @@
 """What GrouPS found: the factors of W, which groups each one is active in, and how strongly they
-couple the groups (the figure of W is :func:`groupps.experiments.figures.synergy_figure`).
+couple the groups (the figure of W is `groupps.experiments.figures.synergy_figure`).
 
-Factor activity follows the rule of :mod:`groupps.algorithms.activity`. A factor active in two or more
+Factor activity follows the rule of `groupps.algorithms.activity`. A factor active in two or more
 groups is *shared*, in exactly one *specific*, in none *off*.
 """
 
@@ -35,7 +35,7 @@ def activity_table(
     alpha: ArrayLike, group_of: ArrayLike, joint_names: Sequence[str], threshold: float = DEFAULT_THRESHOLD
 ) -> list[dict[str, Any]]:
     """One row per factor: ``factor`` (1-based), ``kind``, ``active_in`` (short group names, see
-    :func:`group_members`) and ``scale g1``, ``scale g2``, ... for every group."""
+    `group_members`) and ``scale g1``, ``scale g2``, ... for every group."""
     a = np.asarray(alpha, dtype=np.float64)
     active = factor_activity(a, threshold)
     labels = list(group_members(group_of, joint_names))
@@ -57,7 +57,7 @@ def _latent_variance(
     w: ArrayLike, group_of: ArrayLike, alpha: ArrayLike, threshold: float
 ) -> tuple[NDArray[np.float64], NDArray[np.bool_]]:
     """``|w_k^(m)|^2`` (G, K), factor k's weights restricted to group m's rows, and the activity
-    (G, K) of :func:`factor_activity`."""
+    (G, K) of `factor_activity`."""
     w = np.asarray(w, dtype=np.float64)
     group_of = np.asarray(group_of)
     active = factor_activity(alpha, threshold)
@@ -83,13 +83,18 @@ def group_coupling(
 
     Group m's actions receive latent variance ``sum_k |w_k^(m)|^2`` (per unit of s, since
     z ~ N(0, s I)), where ``w_k^(m)`` is factor k's column of W restricted to group m's rows. Entry
-    (m, n) is the fraction of it that comes from factors active (:func:`factor_activity`) in both m
+    (m, n) is the fraction of it that comes from factors active (`factor_activity`) in both m
     and n: the share of group m's synergies that also move group n. The diagonal is the fraction
     from factors active in m at all (near 1: inactive factors have small weights).
 
     Parameters
     ----------
-    w : (D, K), group_of : (D,) group indices 0..G-1, alpha : (G, K) E[alpha]
+    w
+        (D, K)
+    group_of
+        (D,) group indices 0..G-1
+    alpha
+        (G, K) E[alpha]
     """
     variance, active = _latent_variance(w, group_of, alpha, threshold)
     both = active[:, None, :] & active[None, :, :]  # (G, G, K): factor k active in m and in n
@@ -99,7 +104,7 @@ def group_coupling(
 def shared_fraction(
     w: ArrayLike, group_of: ArrayLike, alpha: ArrayLike, threshold: float = DEFAULT_THRESHOLD
 ) -> NDArray[np.float64]:
-    """Per group, the fraction of its latent variance (see :func:`group_coupling`) that comes from
+    """Per group, the fraction of its latent variance (see `group_coupling`) that comes from
     factors active in at least one other group too, shape (G,)."""
     variance, active = _latent_variance(w, group_of, alpha, threshold)
     shared = active & (active.sum(axis=0) >= 2)

@@ -52,7 +52,7 @@ def line_style(i: int) -> dict[str, Any]:
 
 def draw_curve(ax: Axes, x: ArrayLike, values: ArrayLike, label: str, style: int, band: str) -> None:
     """The mean over seeds of ``values`` (n, seeds) against ``x`` (n,) (the median for the ``iqr``
-    band), with a band of kind ``band`` (a key of :data:`BANDS`) in the line's colour; points where
+    band), with a band of kind ``band`` (a key of `BANDS`) in the line's colour; points where
     every seed is NaN are left out."""
     data = np.asarray(values, dtype=np.float64)
     keep = ~np.isnan(data).all(axis=1)
@@ -102,8 +102,10 @@ def learning_curves(
 
     Parameters
     ----------
-    rows : result rows (``results.csv``)
-    methods : ((algorithm, grouping), legend label) in drawing order
+    rows
+        result rows (``results.csv``)
+    methods
+        ((algorithm, grouping), legend label) in drawing order
     """
     from matplotlib.figure import Figure
 
@@ -131,8 +133,9 @@ def sweep_figure(
     log_y: bool = False,
     lines: Mapping[str, Sequence[tuple[str, float]]] | None = None,
 ) -> Figure:
-    """Learning curves of any sweeps (:func:`groupps.experiments.results.read_curves`): one panel
-    per task, one line per method with a band of kind ``band`` (a key of :data:`BANDS`), against
+    """Learning curves of any sweeps
+    ([`groupps.experiments.results.read_curves`][groupps.experiments.results.read_curves]): one panel
+    per task, one line per method with a band of kind ``band`` (a key of `BANDS`), against
     ``x`` (``"iterations"`` or ``"rollouts"``); ``lines`` maps a task to (label, value) horizontal
     lines to draw, such as its start and a threshold. Colours follow the method's label, the same
     in every panel."""
@@ -167,7 +170,7 @@ FORMATS = (".png", ".pdf", ".svg")
 
 
 def write_figure(fig: Figure, path: Path) -> Path:
-    """Write ``fig`` atomically as the type its suffix names (one of :data:`FORMATS`; PNG at 150
+    """Write ``fig`` atomically as the type its suffix names (one of `FORMATS`; PNG at 150
     dpi); ``ValueError`` for another suffix."""
     path = Path(path)
     if path.suffix not in FORMATS:
@@ -191,7 +194,12 @@ def synergy_figure(
 
     Parameters
     ----------
-    w : (D, K), group_of : (D,), joint_names : D labels
+    w
+        (D, K)
+    group_of
+        (D,)
+    joint_names
+        D labels
     """
     w = np.asarray(w, dtype=np.float64)
     group_of = np.asarray(group_of)

@@ -4,12 +4,12 @@
 Hopper-v5 and HalfCheetah-v5; Walker2d-v5 and Ant-v5 on request), GrouPS with every named limb
 grouping of the body and with one group, PoWER, CMA-ES, sep-CMA-ES and VkD-CMA-ES. The policy is
 linear in the running-normalised observation and a bias (``gym-state:<id>``, the environment's own
-1000-step episodes; see :mod:`groupps.tasks.gym`). It writes one experiment folder per environment
+1000-step episodes; see `groupps.tasks.gym`). It writes one experiment folder per environment
 (as ``reproduce fig4`` does), and:
 
 - ``DIR/summary.csv``: per environment and method, the final return of the noise-free mean policy,
   the best it reached after an update, how many seeds reached ARS's reward threshold and the training episodes
-  they needed (median and each seed's), beside the episodes ARS needed (:data:`ARS_TABLE_1`);
+  they needed (median and each seed's), beside the episodes ARS needed (`ARS_TABLE_1`);
 - ``DIR/locomotion.png`` / ``.pdf``: the return against the training episodes, one panel per
   environment, with the threshold drawn.
 
@@ -83,7 +83,7 @@ class ARSHyperparameters:
     """b, the best directions used"""
 
     def settings(self) -> dict[str, float | int]:
-        """The ARS settings (:class:`~groupps.algorithms.ars.ARSConfig`) besides the population 2N."""
+        """The ARS settings ([`ARSConfig`][groupps.algorithms.ars.ARSConfig]) besides the population 2N."""
         return {"noise": self.noise, "step_size": self.step_size, "top": self.top}
 
 
@@ -214,7 +214,7 @@ def locomotion(
     iteration_timeout: float | None = None,
 ) -> list[dict[str, Any]]:
     """Run the study into ``out`` (``iterations`` None: each environment's budget of
-    :data:`ARS_TABLE_1`); returns the rows of ``out/summary.csv``. Started again on the same folder,
+    `ARS_TABLE_1`); returns the rows of ``out/summary.csv``. Started again on the same folder,
     it skips finished runs and resumes the others."""
     check(seeds, iterations, profile, environments)  # before any file is written
     out = Path(out)
@@ -266,7 +266,7 @@ def locomotion_figure(curves: dict[str, list[dict[str, Any]]], exps: dict[str, E
 
 
 def threshold_line(task: str, metric: str) -> float | None:
-    """ARS's reward threshold (:data:`ARS_TABLE_1`) in the units of ``metric`` for a gymnasium task
+    """ARS's reward threshold (`ARS_TABLE_1`) in the units of ``metric`` for a gymnasium task
     of the table (``gym:<id>`` or ``gym-state:<id>``) and a return metric; None otherwise."""
     env_id = task.partition(":")[2] if task.startswith(("gym:", "gym-state:")) else ""
     if env_id not in ARS_TABLE_1 or metric not in ("negative_return", "policy_return"):

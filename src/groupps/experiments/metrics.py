@@ -18,7 +18,7 @@ METRIC_LABELS = {
 
 
 def metric_label(metric: str) -> str:
-    """The axis label of a recorded metric (its name, spaced, for one not in :data:`METRIC_LABELS`)."""
+    """The axis label of a recorded metric (its name, spaced, for one not in `METRIC_LABELS`)."""
     return METRIC_LABELS.get(metric, metric.replace("_", " "))
 
 

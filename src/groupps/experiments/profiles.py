@@ -7,7 +7,7 @@ algorithm, so that a new GrouPS profile runs beside every peer in its own settin
     paper,groups=rotation        GrouPS's rotation profile, every other algorithm's paper profile
 
 Whether the chosen profile exists for an algorithm is checked with the run
-(:meth:`~groupps.experiments.runner.RunSpec.check`), naming the profiles it has.
+([`check`][groupps.experiments.runner.RunSpec.check]), naming the profiles it has.
 """
 
 from __future__ import annotations

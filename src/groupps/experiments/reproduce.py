@@ -128,8 +128,8 @@ def experiment(name: str) -> Experiment:
 
 
 def specs(exp: Experiment, *, seeds: int, iterations: int, profile: str) -> list[RunSpec]:
-    """The runs of an experiment (checked by :func:`~groupps.experiments.runner.run_sweep`, or by
-    :func:`~groupps.experiments.runner.check_sweep` before)."""
+    """The runs of an experiment (checked by [`run_sweep`][groupps.experiments.runner.run_sweep], or by
+    `check_sweep` before)."""
     check_integer("seeds", seeds)
     runs = [
         RunSpec(
@@ -165,9 +165,9 @@ def run_experiment(
     """Run ``exp`` (with ``exp.seeds`` seeds unless ``seeds`` is given) and write ``results.csv``,
     ``summary.csv`` and ``<stem>.png`` / ``.pdf`` into
     ``out``; started again on the same folder, it skips finished runs and resumes the others (see
-    :func:`groupps.experiments.runner.run_sweep`).
+    [`groupps.experiments.runner.run_sweep`][groupps.experiments.runner.run_sweep]).
 
-    Returns the summary rows (see :func:`groupps.experiments.summary.summarise`) with the method's
+    Returns the summary rows (see `groupps.experiments.summary.summarise`) with the method's
     label and the profile.
     """
     runs = specs(exp, seeds=exp.seeds if seeds is None else seeds, iterations=iterations, profile=profile)
@@ -203,5 +203,5 @@ def run_experiment(
 
 def reproduce(name: str, out: Path, **kwargs: Any) -> list[dict[str, Any]]:
     """Run the named experiment (``fig4``, ``fig5``, ``fig6``) into ``out``; keyword arguments as
-    for :func:`run_experiment`."""
+    for `run_experiment`."""
     return run_experiment(experiment(name), out, name, **kwargs)

@@ -1,6 +1,6 @@
 """Any sweep folder's results as learning curves, and a comparison table of them.
 
-A sweep folder holds ``runs/<run>/`` folders (:mod:`groupps.experiments.runner`): ``groupps run``
+A sweep folder holds ``runs/<run>/`` folders (`groupps.experiments.runner`): ``groupps run``
 and every ``reproduce`` experiment write one; a study (``reproduce scaling``, ``valley``,
 ``locomotion``) writes one per task, in folders of its own. The curves are read from the run folders,
 not from ``results.csv``, so that a sweep still running or interrupted is read too: a finished run
@@ -34,14 +34,22 @@ class Curves:
 
     Attributes
     ----------
-    task, algorithm, grouping, profile : what ran
-    label : the method's name in figures and tables, unique among the curves read together
-    metric : the metric of ``values``
-    iterations : (n,) 0, 1, ..., n - 1
-    rollouts : (n,) training rollouts told per seed by each iteration
-    values : (n, seeds) the metric of the mean policy after each iteration, a column per seed
-    seeds : the seeds of the columns
-    runs : the method's runs in the folder, started or not
+    task, algorithm, grouping, profile
+        what ran
+    label
+        the method's name in figures and tables, unique among the curves read together
+    metric
+        the metric of ``values``
+    iterations
+        (n,) 0, 1, ..., n - 1
+    rollouts
+        (n,) training rollouts told per seed by each iteration
+    values
+        (n, seeds) the metric of the mean policy after each iteration, a column per seed
+    seeds
+        the seeds of the columns
+    runs
+        the method's runs in the folder, started or not
     """
 
     task: str
@@ -62,7 +70,7 @@ class Curves:
         return int(self.iterations[-1])
 
     def x(self, axis: str) -> NDArray[np.int64]:
-        """The x values of ``axis`` (one of :data:`X_AXES`), shape (n,)."""
+        """The x values of ``axis`` (one of `X_AXES`), shape (n,)."""
         return self.iterations if axis == "iterations" else self.rollouts
 
 
@@ -84,7 +92,7 @@ def sweep_folders(folder: Path) -> list[Path]:
 
 
 def read_curves(folders: Sequence[Path], metric: str | None = None) -> list[Curves]:
-    """The curves of every method in the sweep folders (each as :func:`sweep_folders` finds them):
+    """The curves of every method in the sweep folders (each as `sweep_folders` finds them):
     per folder, the methods of its ``results.csv`` in its order (the order the sweep listed them),
     then any others by name; ``metric`` None is each task's headline metric. A method found in more
     than one folder is labelled with its folder's name too. ``ValueError`` if a folder is not a
@@ -160,7 +168,7 @@ def _curves(
 
 def headline_metric(columns: Sequence[str]) -> str:
     """The task's metric among a run's result columns: the first after the base columns (see
-    :func:`groupps.experiments.runner.columns`)."""
+    `groupps.experiments.runner.columns`)."""
     return next(name for name in columns if name not in BASE_COLUMNS)
 
 
@@ -179,8 +187,8 @@ def comparison(
     Keys: ``task``, ``method``, ``reference``, ``seeds``, ``runs``, ``iteration``, ``rollouts``,
     ``mean``, ``std`` (ddof 0, as the summaries), ``median``, ``welch_p``, ``holm_p`` (Holm's
     correction over the task's rows), ``cohens_d`` and ``superiority`` (see
-    :mod:`~groupps.experiments.stats`; positive d and superiority above 0.5 favour the method, lower
-    being better but for the metrics of :data:`~groupps.experiments.metrics.HIGHER_IS_BETTER`),
+    [`stats`][groupps.experiments.stats]; positive d and superiority above 0.5 favour the method, lower
+    being better but for the metrics of `HIGHER_IS_BETTER`),
     ``curve_mean`` and ``curve_std``: over seeds, the mean of the metric over the curve up to ``at``
     (its area divided by its span in iterations). The reference's own tests are NaN.
     """
@@ -237,7 +245,7 @@ def _reference(curves: Sequence[Curves], name: str | None, task: str) -> Curves:
 def reference_lines(curves: Sequence[Curves]) -> dict[str, list[tuple[str, float]]]:
     """The horizontal lines a figure of ``curves`` draws per task: the start, where every curve of
     the task starts from the same value (mean over seeds at iteration 0), and ARS's reward threshold
-    for the locomotion environments (:func:`~groupps.experiments.locomotion.threshold_line`)."""
+    for the locomotion environments (`threshold_line`)."""
     from groupps.experiments.locomotion import threshold_line
 
     lines: dict[str, list[tuple[str, float]]] = {}

@@ -14,7 +14,8 @@ settings after a crash (Ctrl-C, ``kill -9``, a lost machine), a sweep skips the 
 continues the others from their last checkpoint, with exactly the numbers of an uninterrupted sweep
 (a run folder whose optimiser settings differ from the ones its spec gives now, because a profile
 changed between versions, is refused):
-a checkpoint (:mod:`groupps.checkpoint`, no code in it) holds the spec, the optimiser's state, the
+a checkpoint ([`groupps.checkpoint`][groupps.checkpoint], no code in it) holds the spec, the optimiser's
+state, the
 state of the task's and the reuse's random generators, the rows so far and the last iteration's
 told arrays (for reuse).
 """
@@ -80,7 +81,7 @@ class RunSpec:
     ``config.json``."""
     task_options: str = ""
     """Options of the task (keyword arguments of its constructor, see
-    :func:`~groupps.tasks.make_task`) as a JSON object, for example ``'{"horizon": 1000}'``."""
+    [`make_task`][groupps.tasks.make_task]) as a JSON object, for example ``'{"horizon": 1000}'``."""
     settings: str = ""
     """Settings of the algorithm that replace its profile's (the fields of its ``Config``, as
     ``groupps list algorithms`` shows them) as a JSON object, for example ``'{"latent_dim": 1}'``; a
@@ -98,7 +99,7 @@ class RunSpec:
     def parsed_settings(self) -> dict[str, Any]:
         """``settings`` as a dict; ``ValueError`` unless it is a JSON object of the algorithm's
         settings, naming an unknown one with the close ones (their values are checked by
-        :meth:`build`)."""
+        `build`)."""
         settings = _json_object(self.settings, "settings")
         own = {"population_size": "rollouts", "keep": "keep", "options": "cma_options"}
         known = [s for s in settings_of(self.algorithm) if s not in own]
@@ -111,13 +112,13 @@ class RunSpec:
 
     @property
     def name(self) -> str:
-        """The run's folder name (see :func:`run_name`)."""
+        """The run's folder name (see `run_name`)."""
         return run_name(self.algorithm, self.grouping, self.seed)
 
     def check(self) -> None:
         """``ValueError`` naming the first bad setting that can be told without building the task:
         the numbers, the reuse, the pycma options and whether the algorithm takes a grouping (the
-        task's options and the grouping's name are checked by :meth:`build`, which needs the task)."""
+        task's options and the grouping's name are checked by `build`, which needs the task)."""
         for field_name in ("iterations", "rollouts", "keep"):
             check_integer(field_name, getattr(self, field_name))
         check_integer("seed", self.seed, minimum=0)
@@ -140,7 +141,7 @@ class RunSpec:
             )
 
     def build(self, overrides: Mapping[str, Any] | None = None) -> tuple[Task, Optimizer]:
-        """The task and a fresh optimiser, after :meth:`check`; ``ValueError`` for any bad setting.
+        """The task and a fresh optimiser, after `check`; ``ValueError`` for any bad setting.
         ``overrides`` are keyword arguments of the optimiser that replace its profile's (for
         studies of options that no profile names)."""
         self.check()
@@ -224,10 +225,10 @@ def run(
     With ``checkpoint_path``, the run is saved there every ``checkpoint_every`` iterations, and a
     checkpoint already there (of the same spec) is continued instead of starting again.
 
-    Asked to stop (:mod:`~groupps.experiments.stopping`), the run saves its checkpoint after the
-    current iteration and raises :class:`~groupps.experiments.stopping.Interrupted`; an iteration
+    Asked to stop (`stopping`), the run saves its checkpoint after the
+    current iteration and raises `Interrupted`; an iteration
     longer than ``iteration_timeout`` seconds raises
-    :class:`~groupps.experiments.stopping.IterationTimeout` (``in_worker``: the run is in a worker
+    `IterationTimeout` (``in_worker``: the run is in a worker
     process, which also ends if the iteration hangs outside Python).
     """
     check_integer("checkpoint_every", checkpoint_every)
@@ -299,7 +300,7 @@ class _RunState:
 
     @classmethod
     def restored(cls, saved: StateReader, spec: RunSpec) -> _RunState:
-        """The run of a checkpoint's :meth:`tree`, on a fresh task and optimiser of ``spec``, every
+        """The run of a checkpoint's `tree`, on a fresh task and optimiser of ``spec``, every
         field validated."""
         stored = saved.value("spec")  # fields added since the checkpoint take their defaults
         if not isinstance(stored, dict) or {**asdict(RunSpec()), **stored} != asdict(spec):
@@ -355,7 +356,7 @@ class _RunState:
         self.rows.append(self.row(iteration, float(returns.mean()), exploration))
 
     def tree(self) -> dict[str, Any]:
-        """The run as a checkpoint's state tree (:meth:`restored` reads it)."""
+        """The run as a checkpoint's state tree (`restored` reads it)."""
         return {
             "spec": asdict(self.spec),
             "task": self.task.state(),
@@ -461,7 +462,7 @@ def _execute(
 ) -> RunResult | RunFailure:
     """One run of a sweep, checkpointed in its folder; the driver writes its final files. A run
     whose iteration passes ``iteration_timeout`` is continued from its checkpoint up to
-    :data:`~groupps.experiments.backends.RETRIES` more times, then given up."""
+    `RETRIES` more times, then given up."""
     path = run_folder(out, spec) / CHECKPOINT
     with one_blas_thread():
         for _ in range(RETRIES + 1):
@@ -474,7 +475,7 @@ def _execute(
 
 def check_sweep(specs: Sequence[RunSpec]) -> tuple[str, ...]:
     """Check every spec of a sweep (``ValueError`` naming the problem), closing the tasks it builds
-    to do so; returns the columns of the sweep's result rows (:func:`columns`)."""
+    to do so; returns the columns of the sweep's result rows (`columns`)."""
     if not specs:
         raise ValueError("a sweep needs at least one run")
     names = [spec.name for spec in specs]
@@ -498,7 +499,7 @@ class _Checked(NamedTuple):
 def _checked(spec: RunSpec) -> _Checked:
     """Build ``spec`` (closing the task: a gymnasium task holds an environment). A spec that passed
     is not built again in this process: the command line checks a sweep before its progress bar
-    shows, and :func:`run_sweep` checks it again."""
+    shows, and `run_sweep` checks it again."""
     task, optimizer = spec.build()
     task.close()
     return _Checked(columns(task), _settings_text(optimizer.config.settings()))
@@ -513,7 +514,7 @@ def _check_settings(folder: Path, spec: RunSpec) -> None:
     optimiser settings than ``spec`` gives now, or of a version that did not record them (a folder
     without a ``config.json`` is left to the other checks). A setting that the folder does not name,
     added in a later version, matches at the value the folder's run was made with
-    (:meth:`~groupps.algorithms.base.Config.settings_of_earlier_files`)."""
+    ([`settings_of_earlier_files`][groupps.algorithms.base.Config.settings_of_earlier_files])."""
     has_work = (folder / CHECKPOINT).is_file() or (folder / "policy.npz").is_file()
     if not (has_work and (folder / "config.json").is_file()):
         return
@@ -547,9 +548,9 @@ def run_sweep(
     """Run every spec not yet finished in ``out``, resuming from checkpoints; write each run's folder
     as it finishes and ``out/results.csv`` (assembled from the run folders) after each.
 
-    Stopped by a signal (:mod:`~groupps.experiments.stopping`), it raises
-    :class:`~groupps.experiments.stopping.Interrupted` with the iterations saved; runs given up
-    after ``iteration_timeout`` are named by :class:`FailedRuns`, raised once the others finished.
+    Stopped by a signal (`stopping`), it raises
+    `Interrupted` with the iterations saved; runs given up
+    after ``iteration_timeout`` are named by `FailedRuns`, raised once the others finished.
 
     All specs, and any run folders already in ``out``, are checked before anything is written: a
     folder holding another run's config is an error. ``progress(n)`` is called with the number of

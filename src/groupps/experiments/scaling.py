@@ -13,7 +13,7 @@ dimensions.
 For the synergy tasks the summary also says how close each latent method's W came to the true
 synergies: the largest principal angle between span(W*) and W's dominant subspace, and for GrouPS
 with the true grouping whether the factor activity per group (see
-:mod:`groupps.algorithms.activity`) found exactly the true patterns.
+`groupps.algorithms.activity`) found exactly the true patterns.
 """
 
 from __future__ import annotations

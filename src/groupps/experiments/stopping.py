@@ -1,16 +1,16 @@
 """Stopping a sweep well: on a signal, at a deadline, or when a write fails.
 
-**Signals.** Inside :func:`stop_on_signals` (the command line runs every sweep there), the first
+**Signals.** Inside `stop_on_signals` (the command line runs every sweep there), the first
 SIGINT or SIGTERM asks every run to stop after its current iteration: the run writes its checkpoint
-(atomically) and raises :class:`Interrupted`, and the sweep raises it once its workers have stopped.
-The request reaches worker processes through a shared event (:func:`worker_initializer`; workers
+(atomically) and raises `Interrupted`, and the sweep raises it once its workers have stopped.
+The request reaches worker processes through a shared event (`worker_initializer`; workers
 ignore SIGINT, which a terminal sends to the whole process group, so that the main process decides),
 and a worker sent SIGTERM itself (a scheduler signals every process of a job) stops the same way.
-A second signal stops at once: the worker processes are killed and :class:`Interrupted` is raised
-where the main process is. Every file is written by a rename (:mod:`groupps.files`), so no file is
+A second signal stops at once: the worker processes are killed and `Interrupted` is raised
+where the main process is. Every file is written by a rename (`groupps.files`), so no file is
 ever torn, and the run continues from its last checkpoint with the same numbers.
 
-**Deadlines.** :func:`iteration_deadline` raises :class:`IterationTimeout` in a run whose iteration
+**Deadlines.** `iteration_deadline` raises `IterationTimeout` in a run whose iteration
 takes longer than allowed (a simulator that hangs in Python code); in a worker process it also ends
 the process if the iteration does not come back to Python in time (a hang in C), which the process
 backend then treats as a lost worker; where it hung is written to the run's ``hang.log``.
@@ -42,8 +42,10 @@ class Interrupted(BaseException):
 
     Attributes
     ----------
-    signal_number : the signal that stopped it
-    done, total : iterations saved and iterations of the whole sweep (None until the sweep counts them)
+    signal_number
+        the signal that stopped it
+    done, total
+        iterations saved and iterations of the whole sweep (None until the sweep counts them)
     """
 
     def __init__(self, signal_number: int, done: int | None = None, total: int | None = None) -> None:
@@ -65,7 +67,7 @@ class Interrupted(BaseException):
 
 class IterationTimeout(BaseException):
     """An iteration of a run took longer than its deadline (raised wherever the run is, so a
-    ``BaseException``, as :class:`Interrupted`)."""
+    ``BaseException``, as `Interrupted`)."""
 
 
 def requested() -> int | None:
@@ -78,7 +80,7 @@ def requested() -> int | None:
 
 
 def raise_if_requested() -> None:
-    """:class:`Interrupted` if a stop was asked for."""
+    """`Interrupted` if a stop was asked for."""
     number = requested()
     if number is not None:
         raise Interrupted(number)
@@ -87,7 +89,7 @@ def raise_if_requested() -> None:
 @contextmanager
 def stop_on_signals() -> Iterator[Event]:
     """Handle SIGINT and SIGTERM in this (main) process as the module describes; yields the event
-    to hand to worker processes (:func:`worker_initializer`). The earlier handlers are restored on
+    to hand to worker processes (`worker_initializer`). The earlier handlers are restored on
     leaving."""
     global _shared
     event = multiprocessing.get_context().Event()
@@ -115,7 +117,7 @@ def worker_initializer(event: Event | None) -> None:
     """Set up a worker process of a main process that stops on signals (``event`` not None; else the
     worker keeps the default handlers and dies with its signals): it ignores SIGINT and stops after
     its iteration when the main process sets ``event`` or when it is sent SIGTERM itself; then it
-    exits once its run is saved (:func:`exit_if_signalled`), so that no worker outlives a main
+    exits once its run is saved (`exit_if_signalled`), so that no worker outlives a main
     process that a scheduler ended."""
     global _shared
     if event is None:
@@ -138,7 +140,7 @@ def exit_if_signalled() -> None:
 
 
 def shared_event() -> Event | None:
-    """The event of the enclosing :func:`stop_on_signals` (None outside it), for a backend's workers."""
+    """The event of the enclosing `stop_on_signals` (None outside it), for a backend's workers."""
     return _shared
 
 
@@ -154,10 +156,10 @@ _timed: list[bool] = []
 
 @contextmanager
 def iteration_deadline(seconds: float | None, what: str, hang_log: IO[str] | None = None) -> Iterator[None]:
-    """Raise :class:`IterationTimeout` naming ``what`` if the block takes more than ``seconds``
-    (None: no deadline; the first block a process runs gets :data:`FIRST_ITERATION_ALLOWANCE`
+    """Raise `IterationTimeout` naming ``what`` if the block takes more than ``seconds``
+    (None: no deadline; the first block a process runs gets `FIRST_ITERATION_ALLOWANCE`
     more). With ``hang_log`` (in a worker process), also end the process if the block has not come
-    back to Python :data:`HARD_STOP_MARGIN` seconds after that, writing where every thread was to
+    back to Python `HARD_STOP_MARGIN` seconds after that, writing where every thread was to
     ``hang_log`` (faulthandler's watchdog thread, which needs no Python code to run)."""
     if seconds is None:
         yield

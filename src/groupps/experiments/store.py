@@ -1,4 +1,4 @@
-"""Result files, each written atomically (:mod:`groupps.files`), so a crash never leaves a
+"""Result files, each written atomically (`groupps.files`), so a crash never leaves a
 half-written file behind."""
 
 from __future__ import annotations

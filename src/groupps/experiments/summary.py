@@ -32,7 +32,7 @@ def p_column(iteration: int) -> str:
 
 
 def summarised_iterations(entry: Mapping[str, Any], metric: str) -> list[int]:
-    """The iterations a summary row (:func:`summarise`, or read back from ``summary.csv``) has the
+    """The iterations a summary row (`summarise`, or read back from ``summary.csv``) has the
     metric's mean at, in order."""
     prefix = mean_column(metric, 0)[:-1]
     return [int(key[len(prefix) :]) for key in entry if key.startswith(prefix)]

@@ -56,11 +56,11 @@ TASK_FORMS: dict[str, str] = {
 
 
 def register_task(name: str, factory: Callable[..., Task]) -> None:
-    """Make ``factory`` (a :class:`Task` subclass, or a function that returns a task, taking the
-    task's options as keywords) known as ``name``: to :func:`make_task`, and so to
-    :class:`~groupps.experiments.runner.RunSpec` and the sweeps, in this process and in the worker
+    """Make ``factory`` (a `Task` subclass, or a function that returns a task, taking the
+    task's options as keywords) known as ``name``: to `make_task`, and so to
+    [`RunSpec`][groupps.experiments.runner.RunSpec] and the sweeps, in this process and in the worker
     processes it starts (the serial and process backends; Ray's workers import afresh). ``ValueError``
-    for a name already taken, one of the :data:`TASK_FORMS`, or one that is not a plain name."""
+    for a name already taken, one of the `TASK_FORMS`, or one that is not a plain name."""
     if not re.fullmatch(r"[A-Za-z0-9][A-Za-z0-9_.-]*", name):
         raise ValueError(f"a task name is letters, digits, '_', '.' and '-', got {name!r}")
     if name in TASKS or re.fullmatch(r"bimanual-\d+|gym(-state)?:.+", name):

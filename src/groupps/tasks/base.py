@@ -20,7 +20,7 @@ class Rollouts(NamedTuple):
     and ``episode_returns`` (H,), the task's own returns of any sign where ``returns`` are a positive
     transform of them (a gymnasium task's), else None (``returns`` are the task's own).
 
-    It unpacks into :meth:`~groupps.algorithms.base.Optimizer.tell`'s arguments:
+    It unpacks into [`tell`][groupps.algorithms.base.Optimizer.tell]'s arguments:
     ``opt.tell(controllers, *task.rollout(controllers))``.
     """
 
@@ -34,20 +34,29 @@ class Task(ABC):
 
     Attributes
     ----------
-    name : registry name
-    features : (T, p) time features the controllers act on
+    name
+        registry name
+    features
+        (T, p) time features the controllers act on
     action_dim : D
-    joint_names : D labels of the action dimensions
-    groupings : named partitions of the action dimensions
-    default_grouping : the name of the grouping to use when none is asked for: the one matching the
+    joint_names
+        D labels of the action dimensions
+    groupings
+        named partitions of the action dimensions
+    default_grouping
+        the name of the grouping to use when none is asked for: the one matching the
         task's structure where it has one, else ``"one"``
-    metric : the name of the headline metric reported by :meth:`evaluate` (lower is better)
-    extra_metrics : further keys of :meth:`evaluate` that runs record (none by default)
-    rng : the generator of a task whose returns or resets are random (None: deterministic); a run
-        seeds it through :meth:`seed`
-    exploration_scale : the variance of a controller entry's exploration at the start, relative to
+    metric
+        the name of the headline metric reported by `evaluate` (lower is better)
+    extra_metrics
+        further keys of `evaluate` that runs record (none by default)
+    rng
+        the generator of a task whose returns or resets are random (None: deterministic); a run
+        seeds it through `seed`
+    exploration_scale
+        the variance of a controller entry's exploration at the start, relative to
         the paper's bimanual task (where every method's default was chosen): runs
-        (:class:`~groupps.experiments.runner.RunSpec`) multiply every method's starting variance by
+        ([`RunSpec`][groupps.experiments.runner.RunSpec]) multiply every method's starting variance by
         it; 1 unless the task says otherwise (finite and > 0)
     """
 
@@ -68,7 +77,7 @@ class Task(ABC):
 
     def rollout(self, controllers: NDArray[np.float64]) -> Rollouts:
         """The returns of controllers (H, D, p), and the features they saw if the task has state
-        features (by default it has not: :meth:`returns` and no features)."""
+        features (by default it has not: `returns` and no features)."""
         return Rollouts(self.returns(controllers))
 
     @abstractmethod
@@ -81,12 +90,12 @@ class Task(ABC):
             self.rng = np.random.default_rng(seed)
 
     def state(self) -> dict[str, Any]:
-        """What changes in the task as it runs, for checkpoints (:mod:`groupps.state`): here its
+        """What changes in the task as it runs, for checkpoints (`groupps.state`): here its
         generator's state, if it has one."""
         return {} if self.rng is None else {"rng": generator_state(self.rng)}
 
     def restore_state(self, state: StateReader) -> None:
-        """Set what :meth:`state` saved, validated."""
+        """Set what `state` saved, validated."""
         if self.rng is not None:
             self.rng = state.generator("rng")
 

@@ -69,12 +69,14 @@ class BimanualReaching(Task):
 
     Parameters
     ----------
-    n_links : links per arm, each of length 6 / n_links; the task's registry name is ``bimanual``
+    n_links
+        links per arm, each of length 6 / n_links; the task's registry name is ``bimanual``
         for 6 and ``bimanual-<n>`` otherwise
 
     Attributes
     ----------
-    exploration_scale : the joints' variance at the start, relative to the paper's task, at which
+    exploration_scale
+        the joints' variance at the start, relative to the paper's task, at which
         independent noise on every joint moves the straight arms' tips as much as on the paper's
         task: a tip's variance is then the joints' variance times the sum over the joints of their
         squared distances to the tip, ``S(n) = 6 (n + 1) (2 n + 1) / n`` for n links of length 6 / n,
@@ -110,11 +112,13 @@ class BimanualReaching(Task):
 
         Parameters
         ----------
-        actions : (..., 2 n) joint angles
+        actions
+            (..., 2 n) joint angles
 
         Returns
         -------
-        ndarray, shape (..., 2 arms, n + 1 points, 2 coordinates): base first, tip last; left arm first
+        ndarray
+            (..., 2 arms, n + 1 points, 2 coordinates): base first, tip last; left arm first
         """
         q = np.asarray(actions, dtype=np.float64)
         if q.shape[-1] != self.action_dim:

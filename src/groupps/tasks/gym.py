@@ -7,9 +7,9 @@ A controller K (D, p) acts for ``horizon`` steps (by default the environment's o
 - ``features="state"``: closed-loop features of the observation, ``phi(s_t) = [x_t, 1]`` with
   p = observation size + 1, where x_t is ``(s_t - mean) / std`` with the running statistics of
   every observation seen in earlier batches (``normalise=True``, the default when the observation
-  space has an infinite bound, as every MuJoCo task has; see :mod:`groupps.tasks.observations`), or
+  space has an infinite bound, as every MuJoCo task has; see `groupps.tasks.observations`), or
   else ``s_t / scale`` with the observation space's finite bound (1 where it has none). The bias
-  keeps ``phi . phi > 0``. :meth:`GymTask.rollout` then also hands back the features each rollout
+  keeps ``phi . phi > 0``. `GymTask.rollout` then also hands back the features each rollout
   saw, shape (H, T, p), which the runner passes on to ``tell``.
 
 An episode that ends before ``horizon`` steps is padded with its last features (and its return
@@ -21,7 +21,7 @@ best rollout gets 1 whatever the reward's scale). The metric is the noise-free p
 ``negative_return`` -G (lower is better); ``return`` is G itself.
 
 Groupings: ``one``, and for the MuJoCo bodies with several limbs, named groupings of their actuated
-joints (:data:`LIMB_GROUPS`). The joint names are the actuated joints' names where the environment
+joints (`LIMB_GROUPS`). The joint names are the actuated joints' names where the environment
 has a MuJoCo model, else ``a1 .. aD``.
 """
 
@@ -144,7 +144,7 @@ def _warn_from_mujoco(message: str) -> None:
 
 def _make_environment(env_id: str, env_options: dict[str, Any] | None = None) -> Any:
     """``gymnasium.make(env_id, **env_options)``, with MuJoCo's warnings turned into
-    :class:`MujocoWarning` unless the process has set its own MuJoCo warning handler."""
+    `MujocoWarning` unless the process has set its own MuJoCo warning handler."""
     import gymnasium
 
     try:
@@ -195,18 +195,26 @@ class GymTask(Task):
 
     Parameters
     ----------
-    env_id : a registered environment id, for example ``"Pendulum-v1"``
-    horizon : steps per episode, T; by default the environment's episode length
+    env_id
+        a registered environment id, for example ``"Pendulum-v1"``
+    horizon
+        steps per episode, T; by default the environment's episode length
         (``max_episode_steps``), or 1000 when it has none
-    features : ``"time"`` or ``"state"``
-    n_time_features : bases for ``features="time"``
-    normalise : for state features, act on running-normalised observations; by default when the
+    features
+        ``"time"`` or ``"state"``
+    n_time_features
+        bases for ``features="time"``
+    normalise
+        for state features, act on running-normalised observations; by default when the
         observation space has an infinite bound
-    env_options : keyword arguments of ``gymnasium.make``
-    workers : processes that run a batch's episodes, each in an environment of its own (1: this
+    env_options
+        keyword arguments of ``gymnasium.make``
+    workers
+        processes that run a batch's episodes, each in an environment of its own (1: this
         process, in one environment); every episode is reset with a seed drawn in order, so the
         numbers do not depend on it
-    seed : seeds the environments' resets
+    seed
+        seeds the environments' resets
     """
 
     metric = "negative_return"
@@ -313,7 +321,7 @@ class GymTask(Task):
         )
 
     def rollout(self, controllers: Array) -> Rollouts:
-        """Positive returns (H,) (see :func:`positive_weights`), with state features the features
+        """Positive returns (H,) (see `positive_weights`), with state features the features
         seen (H, T, p), and the episode returns (H,) they were made from; updates the observation
         statistics after the batch."""
         returns, seen = self.episodes(controllers, learn=True)
@@ -321,7 +329,7 @@ class GymTask(Task):
 
     def returns(self, controllers: Array) -> Array:
         """Positive returns (H,) of a task with time features; with state features ``ValueError``:
-        the returns then go with the features each rollout saw, which :meth:`rollout` gives."""
+        the returns then go with the features each rollout saw, which `rollout` gives."""
         if self.state_features:
             raise ValueError(
                 "the returns of a task with state features go with the features each rollout saw: "
@@ -337,7 +345,7 @@ class GymTask(Task):
     def policy_arrays(self) -> dict[str, Array]:
         """What a controller of this task needs besides itself: with normalised observations, their
         statistics (saved in ``policy.npz``: ``obs_mean`` and ``obs_std``, what the controller acts
-        on, and ``obs_count`` and ``obs_m2``, which :meth:`load_policy_arrays` restores exactly)."""
+        on, and ``obs_count`` and ``obs_m2``, which `load_policy_arrays` restores exactly)."""
         if self.statistics is None:
             return {}
         stats = self.statistics
@@ -349,8 +357,8 @@ class GymTask(Task):
         }
 
     def load_policy_arrays(self, arrays: Mapping[str, Array]) -> None:
-        """Use the observation statistics of a saved policy (:meth:`policy_arrays`), so that
-        :meth:`evaluate` runs its controller as it ran; ``ValueError`` if they do not fit."""
+        """Use the observation statistics of a saved policy (`policy_arrays`), so that
+        `evaluate` runs its controller as it ran; ``ValueError`` if they do not fit."""
         if self.statistics is None:
             return
         tree = {
@@ -366,7 +374,7 @@ class GymTask(Task):
         return {**super().state(), "observations": statistics}
 
     def restore_state(self, state: StateReader) -> None:
-        """Set what :meth:`state` saved, validated."""
+        """Set what `state` saved, validated."""
         super().restore_state(state)
         if (self.statistics is None) != state.is_none("observations"):
             raise state.error("observations", f"must be {'null' if self.statistics is None else 'an object'}")

@@ -255,21 +255,29 @@ class HumanoidLegLift(Task):
 
     Parameters
     ----------
-    n_features : Gaussian time bases over the 15 control points (``features="gaussian"``)
-    features : ``"gaussian"``, the paper's time features; or ``"pose"``, one feature that ramps from
+    n_features
+        Gaussian time bases over the 15 control points (``features="gaussian"``)
+    features
+        ``"gaussian"``, the paper's time features; or ``"pose"``, one feature that ramps from
         0 to 1 over the first second and stays at 1: the controller (17, 1) is then a target pose,
         reached slowly and held (17 numbers to search instead of 17 p)
-    action_scale : radians of joint target per unit of the controller's output (with the methods'
+    action_scale
+        radians of joint target per unit of the controller's output (with the methods'
         default exploration variance of about 1 per entry, 1 rad topples the robot in nearly every
         rollout)
-    workers : processes for rollouts (1: in this process)
-    hold : seconds the last targets are held after the motion, in steps of 0.1 s
-    balance_margin : if given (m), the return also asks for the centre of mass within this
+    workers
+        processes for rollouts (1: in this process)
+    hold
+        seconds the last targets are held after the motion, in steps of 0.1 s
+    balance_margin
+        if given (m), the return also asks for the centre of mass within this
         horizontal distance of the right sole's centre while the left foot is up (see
-        :func:`leg_lift_return`); by default it does not
-    foot_size : length and width of each flat sole (m); ``SMALL_FOOT_SIZE`` is what the first
+        `leg_lift_return`); by default it does not
+    foot_size
+        length and width of each flat sole (m); ``SMALL_FOOT_SIZE`` is what the first
         versions of this task had
-    name : the registry name
+    name
+        the registry name
     """
 
     metric = "regret"

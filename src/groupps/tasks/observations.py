@@ -28,10 +28,14 @@ class ObservationStatistics:
 
     Attributes
     ----------
-    dimension : n, the observation's size
-    count : observations seen
-    mean : (n,)
-    m2 : (n,) sum of squared deviations from the mean
+    dimension
+        n, the observation's size
+    count
+        observations seen
+    mean
+        (n,)
+    m2
+        (n,) sum of squared deviations from the mean
     """
 
     dimension: int
@@ -46,7 +50,7 @@ class ObservationStatistics:
 
     @property
     def std(self) -> Array:
-        """(n,) the standard deviation (population form), with 1 where it is below :data:`MIN_STD`
+        """(n,) the standard deviation (population form), with 1 where it is below `MIN_STD`
         or nothing was seen yet."""
         if self.count == 0:
             return np.ones(self.dimension)
@@ -72,11 +76,11 @@ class ObservationStatistics:
         return (np.asarray(observation, dtype=np.float64) - self.mean) / self.std
 
     def state(self) -> dict[str, object]:
-        """The statistics as a state tree (:mod:`groupps.state`)."""
+        """The statistics as a state tree (`groupps.state`)."""
         return {"count": self.count, "mean": self.mean, "m2": self.m2}
 
     def restore_state(self, state: StateReader) -> None:
-        """Set the statistics from :meth:`state`'s tree, validated."""
+        """Set the statistics from `state`'s tree, validated."""
         self.count = state.integer("count", minimum=0)
         self.mean = state.array("mean", (self.dimension,))
         m2 = state.array("m2", (self.dimension,))

@@ -50,7 +50,7 @@ def synergy_features() -> Array:
 
 
 def check_patterns(patterns: Sequence[Sequence[int]] | None, n_groups: int) -> tuple[tuple[int, ...], ...]:
-    """The groups each factor is active in, as tuples (default :func:`default_patterns` with 2
+    """The groups each factor is active in, as tuples (default `default_patterns` with 2
     factors); ``ValueError`` for an empty pattern or a group index outside 0..n_groups - 1."""
     checked = tuple(
         tuple(int(m) for m in p)
@@ -77,9 +77,9 @@ class PlantedSynergyTask(Task):
     """A task whose optimum is planted in the span of known group-sparse synergies ``W*``: the
     return ``exp(-sharpness E(K))`` of a relative error E that is 0 at the optimum and 1 at zero,
     times a mean-preserving log-normal factor with ``noise``; the metric is E of the mean policy.
-    Subclasses set ``sharpness``, ``noise`` and ``rng`` (:meth:`_set_return_shape`), ``n_groups``,
+    Subclasses set ``sharpness``, ``noise`` and ``rng`` (`_set_return_shape`), ``n_groups``,
     ``patterns`` (the groups each synergy is active in), ``synergies`` (W*, with a row per
-    dimension that counts) and ``optimum``, and define :meth:`relative_error`."""
+    dimension that counts) and ``optimum``, and define `relative_error`."""
 
     metric = "relative_error"
     rng: np.random.Generator
@@ -124,14 +124,22 @@ class SynergyTask(PlantedSynergyTask):
 
     Parameters
     ----------
-    n_groups, group_size : the relevant action dimensions, ``n_groups * group_size`` of them
-    n_idle : action dimensions the reward ignores (their own group, ``idle``)
-    patterns : the groups each factor is active in; default :func:`default_patterns` with 2 factors
-    sharpness : R(0) = exp(-sharpness)
-    noise : standard deviation of the log-normal return noise
-    structure_seed : seeds W* and C*
-    seed : seeds the return noise
-    name : registry name
+    n_groups, group_size
+        the relevant action dimensions, ``n_groups * group_size`` of them
+    n_idle
+        action dimensions the reward ignores (their own group, ``idle``)
+    patterns
+        the groups each factor is active in; default `default_patterns` with 2 factors
+    sharpness
+        R(0) = exp(-sharpness)
+    noise
+        standard deviation of the log-normal return noise
+    structure_seed
+        seeds W* and C*
+    seed
+        seeds the return noise
+    name
+        registry name
     """
 
     def __init__(

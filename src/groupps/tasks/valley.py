@@ -21,7 +21,7 @@ proportional to ``I_p ⊗ A``, and the exploration that matches it, its inverse,
 ``gaussian`` basis (the synergy task's features), the Hessian is ``phi^T phi ⊗ A`` and the time features
 add their own conditioning.
 
-The exploration scale (:attr:`~groupps.tasks.base.Task.exploration_scale`) is chosen as the
+The exploration scale ([`exploration_scale`][groupps.tasks.base.Task.exploration_scale]) is chosen as the
 synergy task's: at the start, a rollout drawn with isotropic variance ``exploration_scale`` per
 entry around the start is worse than the start by the same expected relative error as on the
 synergy task at variance 1 (0.288): ``scale = 0.288 / (mean_t |phi_t|^2 tr(A) / D)``. The steep
@@ -76,18 +76,20 @@ class ValleyTask(PlantedSynergyTask):
 
     Parameters
     ----------
-    n_groups, group_size : the groups the synergies live in, ``n_groups * group_size`` dimensions
-    n_extra : dimensions in a group of their own (``extra``) that no synergy uses; steep like every
+    n_groups, group_size
+        the groups the synergies live in, ``n_groups * group_size`` dimensions
+    n_extra
+        dimensions in a group of their own (``extra``) that no synergy uses; steep like every
         direction outside the valley
-    patterns : the groups each factor is active in; default factor k in groups k and k + 1, 2 factors
-    condition : the curvature across the valley relative to along it (1: an isotropic bowl)
-    basis : the time features, ``"orthonormal"`` (the cosine basis, 11 over 25 steps) or
+    patterns
+        the groups each factor is active in; default factor k in groups k and k + 1, 2 factors
+    condition
+        the curvature across the valley relative to along it (1: an isotropic bowl)
+    basis
+        the time features, ``"orthonormal"`` (the cosine basis, 11 over 25 steps) or
         ``"gaussian"`` (the synergy task's 11 normalised Gaussian bases)
-    sharpness : R(0) = exp(-sharpness)
-    noise : standard deviation of the log-normal return noise
-    structure_seed : seeds W* and C*
-    seed : seeds the return noise
-    name : registry name
+    sharpness, noise, structure_seed, seed, name
+        as for [`SynergyTask`][groupps.tasks.synergy.SynergyTask]
     """
 
     def __init__(
