@@ -39,7 +39,7 @@ from groupps import BimanualReaching, GrouPS
 from groupps.algorithms import vb
 from groupps.algorithms.groups import profile
 from groupps.experiments.backends import ProcessBackend, one_blas_thread
-from groupps.experiments.reproduce import reproduce
+from groupps.experiments.reproduce import EXPERIMENTS, reproduce
 from groupps.features import gaussian_time_features
 from groupps.grouping import Grouping
 
@@ -256,8 +256,9 @@ def main() -> None:
             start = time.perf_counter()
             reproduce("fig4", Path(out), backend=ProcessBackend(2))
             results["fig4_wall_s"] = time.perf_counter() - start
+        methods = len(EXPERIMENTS["fig4"].methods)
         print(
-            "c. groupps reproduce fig4 (7 methods x 10 seeds x 100 iterations, 2 workers): "
+            f"c. groupps reproduce fig4 ({methods} methods x 10 seeds x 100 iterations, 2 workers): "
             f"{results['fig4_wall_s']:.1f} s"
         )
     RESULTS.parent.mkdir(exist_ok=True)

@@ -34,6 +34,10 @@ from groupps.weighting import POPULATION_SIZE, check_returns
 
 Array = NDArray[np.float64]
 
+PAPER_VARIANCE = 10**1.5
+"""The exploration variance of a controller entry at the start that the paper gives every method on
+its bimanual task (the ``paper`` profiles' starting variance)."""
+
 MAX_CONTROLLER = 1e150
 """The largest controller entry `Optimizer.tell` accepts: squares of entries summed over a
 batch must stay finite (float64 overflows at 1.8e308)."""

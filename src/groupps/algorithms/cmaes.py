@@ -21,7 +21,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from groupps.algorithms.base import Config, Optimizer
+from groupps.algorithms.base import PAPER_VARIANCE, Config, Optimizer
 from groupps.checks import check_positive
 from groupps.grouping import Grouping
 from groupps.names import close_matches, unknown_name
@@ -108,7 +108,7 @@ class CMAESConfig(Config):
 def _profiles(variant: str, initial_variance: float) -> dict[str, CMAESConfig]:
     default = CMAESConfig(variant=variant, initial_variance=initial_variance)
     return {
-        "paper": default.replace(initial_variance=10**1.5),
+        "paper": default.replace(initial_variance=PAPER_VARIANCE),
         "default": default,
         "mirrored": default.replace(mirrored=True),
     }

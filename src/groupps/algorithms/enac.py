@@ -9,6 +9,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from groupps.algorithms.base import PAPER_VARIANCE
 from groupps.algorithms.isotropic import IsotropicConfig, IsotropicSearch
 from groupps.checks import check_choice, check_positive
 from groupps.grouping import Grouping
@@ -51,7 +52,7 @@ class ENACConfig(IsotropicConfig):
 
 
 PROFILES: dict[str, ENACConfig] = {
-    "paper": ENACConfig(variance=10**1.5, learning_rate=0.5, selection="best"),
+    "paper": ENACConfig(variance=PAPER_VARIANCE, learning_rate=0.5, selection="best"),
     "default": ENACConfig(),
 }
 """``paper``: variance 10^1.5, learning rate 0.5 and the best rollouts only, as in the paper;

@@ -12,12 +12,7 @@ from numpy.typing import ArrayLike, NDArray
 from groupps.algorithms import vb
 from groupps.algorithms.activity import effective_latent_dim
 from groupps.algorithms.base import lookup_profile
-from groupps.algorithms.latent_search import (
-    CLASSIC_EXPLORATION,
-    PROGRESS,
-    LatentSearch,
-    LatentSearchConfig,
-)
+from groupps.algorithms.latent_search import LatentSearch, LatentSearchConfig, search_profiles
 from groupps.checks import check_integer, check_positive
 from groupps.grouping import Grouping
 
@@ -103,40 +98,27 @@ class GrouPSConfig(LatentSearchConfig):
         )
 
 
-_DEFAULT = GrouPSConfig()
-_CLASSIC = _DEFAULT.replace(**CLASSIC_EXPLORATION, relative_priors=False)
-_UNMIRRORED = _DEFAULT.replace(mirrored=False)
-PROFILES: dict[str, GrouPSConfig] = {
-    "paper": _CLASSIC.replace(
-        initial_variance=10**1.5,
-        a_tau=vb.PAPER_PRIORS["a_tau"],
-        b_tau=vb.PAPER_PRIORS["b_tau"],
-        a_alpha=vb.PAPER_PRIORS["a_alpha"],
-        b_alpha=vb.PAPER_PRIORS["b_alpha"],
-        prior_variance=vb.PAPER_PRIORS["sigma2"],
-        resize=1.5,
-        tol=None,
-        weight_total="one",
-    ),
-    "default": _DEFAULT,
-    "classic": _CLASSIC,
-    "rotation": _CLASSIC.replace(rotation=True),
-    "adaptive": _CLASSIC.replace(weights="rank", step_size="csa"),
-    "unmirrored": _UNMIRRORED,
-    "memory": _UNMIRRORED.replace(memory_shrinkage=False),
-    "progress": _DEFAULT.replace(**PROGRESS),
-}
-"""The settings by profile: ``paper`` as published; ``default``: rank weights, cumulative step-size
-adaptation, a memory of the exploration at rate 0.3, shrunk by its effective sample count, and
-mirrored sampling (``docs/exploration.md``); ``classic``, the default up to version 0.3.0: the
-paper's search (returns as weights, no step-size control, no memory, no mirrors) with the priors,
-variance and weights chosen here (``docs/fig4.md``); ``rotation``, ``classic`` with the rotation
-step in every VB sweep; ``adaptive``, ``classic`` with rank weights and step-size adaptation;
-``unmirrored``, the default without mirrored sampling; ``memory``, ``unmirrored`` without the
-shrinkage; ``progress``, the default with the levers that let the latent space learn the direction of
-progress (`PROGRESS`, ``docs/valley.md``). The default and
+PROFILES: dict[str, GrouPSConfig] = search_profiles(
+    GrouPSConfig(),
+    classic={"relative_priors": False},
+    paper={
+        "a_tau": vb.PAPER_PRIORS["a_tau"],
+        "b_tau": vb.PAPER_PRIORS["b_tau"],
+        "a_alpha": vb.PAPER_PRIORS["a_alpha"],
+        "b_alpha": vb.PAPER_PRIORS["b_alpha"],
+        "prior_variance": vb.PAPER_PRIORS["sigma2"],
+        "resize": 1.5,
+        "tol": None,
+        "weight_total": "one",
+    },
+    classic_variants={"rotation": {"rotation": True}},
+)
+"""The settings by profile (see [`search_profiles`][groupps.algorithms.latent_search.search_profiles]
+for what each holds): ``paper`` with the paper's priors, resize 1.5, all 20 VB sweeps and weights
+summing to one; ``rotation``, ``classic`` with the rotation step in every VB sweep. The default and
 the profiles built on it state the priors in units of the starting variance (``relative_priors``);
-``paper``, ``classic`` and those built on it take them as the paper does."""
+``paper``, ``classic`` and those built on it take them as the paper does (``docs/exploration.md``,
+``docs/valley.md``)."""
 
 
 def profile(name: str) -> GrouPSConfig:
@@ -183,7 +165,7 @@ class GrouPS(LatentSearch):
         self,
         features: ArrayLike,
         grouping: Grouping | Sequence[Sequence[int]],
-        config: GrouPSConfig = _DEFAULT,
+        config: GrouPSConfig = PROFILES["default"],
         *,
         seed: int | np.random.SeedSequence | np.random.Generator | None = None,
         **settings: Any,

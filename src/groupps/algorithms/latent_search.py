@@ -5,14 +5,15 @@ EM with point estimates), which each implements."""
 from __future__ import annotations
 
 from abc import abstractmethod
+from collections.abc import Mapping
 from dataclasses import dataclass
-from typing import Any, ClassVar
+from typing import Any, ClassVar, TypeVar
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from groupps.algorithms import vb
-from groupps.algorithms.base import Config, Optimizer
+from groupps.algorithms.base import PAPER_VARIANCE, Config, Optimizer
 from groupps.algorithms.memory import StepMemory
 from groupps.algorithms.step_size import (
     CumulativeStepSize,
@@ -180,6 +181,46 @@ PROGRESS: dict[str, Any] = {"mean_start": "kept", "path_weight": 0.2}
 started at the kept rollouts' mean and the evolution path in the memory (the ``progress`` profiles
 of GrouPS and PePPEr). The memory around the previous M (``memory_centre="previous"``) is not among
 them: with the other two it ended ``valley-72`` at 0.572 against their 0.274."""
+
+
+LatentConfigT = TypeVar("LatentConfigT", bound="LatentSearchConfig")
+
+
+def search_profiles(
+    default: LatentConfigT,
+    *,
+    classic: Mapping[str, Any],
+    paper: Mapping[str, Any],
+    classic_variants: Mapping[str, Mapping[str, Any]] = {},
+) -> dict[str, LatentConfigT]:
+    """The profiles GrouPS and PePPEr share, built from the method's ``default``:
+
+    - ``paper``: the search as published (``classic`` with ``paper``'s changes, at
+      `PAPER_VARIANCE`);
+    - ``default``: rank weights, step-size control, a memory of the exploration shrunk by its
+      effective sample count, and mirrored sampling;
+    - ``classic``: the paper's search (returns as weights, no step-size control, no memory, no
+      mirrors, `CLASSIC_EXPLORATION`) with this library's measured variance and priors (and
+      ``classic``'s changes for the method);
+    - each of ``classic_variants`` (``classic`` with its changes), then ``adaptive``: ``classic`` with
+      rank weights and step-size control;
+    - ``unmirrored``: the default without mirrored sampling; ``memory``: that without the
+      shrinkage;
+    - ``progress``: the default with the levers that let the latent space learn the direction of
+      progress (`PROGRESS`).
+    """
+    classic_config = default.replace(**CLASSIC_EXPLORATION, **classic)
+    unmirrored = default.replace(mirrored=False)
+    variants = {**classic_variants, "adaptive": {"weights": "rank", "step_size": "csa"}}
+    return {
+        "paper": classic_config.replace(initial_variance=PAPER_VARIANCE, **paper),
+        "default": default,
+        "classic": classic_config,
+        **{name: classic_config.replace(**changes) for name, changes in variants.items()},
+        "unmirrored": unmirrored,
+        "memory": unmirrored.replace(memory_shrinkage=False),
+        "progress": default.replace(**PROGRESS),
+    }
 
 
 class LatentSearch(Optimizer):

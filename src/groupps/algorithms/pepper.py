@@ -11,12 +11,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from groupps.algorithms import vb
-from groupps.algorithms.latent_search import (
-    CLASSIC_EXPLORATION,
-    PROGRESS,
-    LatentSearch,
-    LatentSearchConfig,
-)
+from groupps.algorithms.latent_search import LatentSearch, LatentSearchConfig, search_profiles
 from groupps.grouping import Grouping, as_grouping
 
 Array = NDArray[np.float64]
@@ -27,31 +22,20 @@ USES_GROUPS = False  # one group by construction
 @dataclass(frozen=True, kw_only=True)
 class PePPErConfig(LatentSearchConfig):
     """PePPEr's settings: the latent search's
-    ([`LatentSearchConfig`][groupps.algorithms.latent_search.LatentSearchConfig], so that the exploration
-    levers
-    compare fairly with GrouPS's), ``inner_iterations`` being EM iterations per update. The
-    defaults are the ``default`` profile (``docs/exploration.md``)."""
+    ([`LatentSearchConfig`][groupps.algorithms.latent_search.LatentSearchConfig], so that the
+    exploration levers compare fairly with GrouPS's), ``inner_iterations`` being EM iterations per
+    update. The defaults are the ``default`` profile (``docs/exploration.md``)."""
 
     initial_variance: float = 0.7
 
 
-_DEFAULT = PePPErConfig()
-_CLASSIC = _DEFAULT.replace(**CLASSIC_EXPLORATION)
-_UNMIRRORED = _DEFAULT.replace(mirrored=False)
-PROFILES: dict[str, PePPErConfig] = {
-    "paper": _CLASSIC.replace(initial_variance=10**1.5, resize=np.sqrt(1.09)),
-    "default": _DEFAULT,
-    "classic": _CLASSIC,
-    "adaptive": _CLASSIC.replace(weights="rank", step_size="csa"),
-    "unmirrored": _UNMIRRORED,
-    "memory": _UNMIRRORED.replace(memory_shrinkage=False),
-    "progress": _DEFAULT.replace(**PROGRESS),
-}
-"""``paper``: resize sqrt(1.09), 20 EM iterations, 6 latent dimensions, initial variance 10^1.5;
-``default``, ``classic``, ``adaptive``, ``unmirrored``, ``memory`` and ``progress``: GrouPS's
-exploration levers of the profiles of those names (`groupps.algorithms.groups.PROFILES`) with
-PePPEr's initial variance, so that PePPEr and GrouPS compare with the same exploration
-(``docs/exploration.md``)."""
+PROFILES: dict[str, PePPErConfig] = search_profiles(
+    PePPErConfig(), classic={}, paper={"resize": np.sqrt(1.09)}
+)
+"""The settings by profile (see [`search_profiles`][groupps.algorithms.latent_search.search_profiles]
+for what each holds, the exploration levers of GrouPS's profiles of the same names, so that the two
+compare with the same exploration): ``paper`` with resize sqrt(1.09), 20 EM iterations and 6 latent
+dimensions; every other at PePPEr's initial variance (``docs/exploration.md``)."""
 
 
 MIN_NOISE_VARIANCE = 1e-100

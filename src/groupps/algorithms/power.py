@@ -9,6 +9,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from groupps.algorithms.base import PAPER_VARIANCE
 from groupps.algorithms.isotropic import IsotropicConfig, IsotropicSearch
 from groupps.grouping import Grouping
 from groupps.weighting import KEEP, best_rollouts, check_keep
@@ -40,7 +41,7 @@ class PoWERConfig(IsotropicConfig):
         check_keep(self.keep, self.population_size)
 
 
-PROFILES: dict[str, PoWERConfig] = {"paper": PoWERConfig(variance=10**1.5), "default": PoWERConfig()}
+PROFILES: dict[str, PoWERConfig] = {"paper": PoWERConfig(variance=PAPER_VARIANCE), "default": PoWERConfig()}
 """``paper``: the static variance 10^1.5 of the paper; ``default``: see ``docs/fig4.md``."""
 
 

@@ -1,0 +1,35 @@
+"""Facts the docs state about the code, tied to it: the checkpoint format version and the number of
+methods each ``reproduce`` experiment runs."""
+
+import re
+from pathlib import Path
+
+from groupps import checkpoint
+from groupps.experiments.reproduce import EXPERIMENTS
+from groupps.experiments.scaling import FAMILIES, STUDIES, methods
+
+ROOT = Path(__file__).parents[1]
+PAGES = [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md"))]
+TEXT = {page.name: " ".join(page.read_text().split()) for page in PAGES}  # lines joined
+
+
+def method_count(name: str) -> int:
+    if name in EXPERIMENTS:
+        return len(EXPERIMENTS[name].methods)
+    (count,) = {len(methods(FAMILIES[family][1])) for family in STUDIES[name]}
+    return count
+
+
+def test_every_stated_checkpoint_format_version_is_the_one_written():
+    stated = [
+        (page, int(v)) for page, text in TEXT.items() for v in re.findall(r"format version (\d+)", text)
+    ]
+    assert stated, "the docs state the format version somewhere"
+    assert [s for s in stated if s[1] != checkpoint.VERSION] == []
+
+
+def test_every_stated_method_count_of_an_experiment_is_the_one_it_runs():
+    pattern = r"reproduce (\w+)[^.;]{0,80}?\b(\d+) methods"
+    stated = [(page, name, int(n)) for page, text in TEXT.items() for name, n in re.findall(pattern, text)]
+    assert stated, "the docs state a method count somewhere"
+    assert [s for s in stated if s[2] != method_count(s[1])] == []
