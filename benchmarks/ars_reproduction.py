@@ -26,7 +26,7 @@ import numpy as np
 from groupps.experiments import store
 from groupps.experiments.backends import ProcessBackend
 from groupps.experiments.locomotion import ARS_HYPERPARAMETERS, ARS_TABLE_1, episodes_to_threshold
-from groupps.experiments.runner import NO_GROUPING, RunSpec, run_sweep
+from groupps.experiments.runner import NO_GROUPING, RunSpec, SweepOptions, run_sweep
 
 RESULTS = Path(__file__).parent / "results"
 LABELS = {"v2-t": "V2-t", "v1-t": "V1-t"}
@@ -69,7 +69,8 @@ def main() -> None:
     for env_id, variant in [(e, v) for e in args.environments for v in args.variants]:
         bench = ARS_TABLE_1[env_id]
         folder = args.out / f"{env_id}-{variant}"
-        rows = run_sweep(sweep(env_id, variant, args.seeds), folder, backend=ProcessBackend(args.workers))
+        options = SweepOptions(backend=ProcessBackend(args.workers))
+        rows = run_sweep(sweep(env_id, variant, args.seeds), folder, options)
         reached = []
         for seed in range(args.seeds):
             run = sorted((r for r in rows if int(r["seed"]) == seed), key=lambda r: int(r["iteration"]))

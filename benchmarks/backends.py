@@ -17,6 +17,7 @@ from pathlib import Path
 
 from groupps.experiments.backends import make_backend
 from groupps.experiments.reproduce import reproduce
+from groupps.experiments.runner import SweepOptions
 
 RESULTS = Path(__file__).parent / "results" / "backends.json"
 
@@ -27,7 +28,7 @@ def main() -> None:
     for name in ("serial", "process", "ray"):
         with tempfile.TemporaryDirectory() as out:
             start = time.perf_counter()
-            reproduce("fig4", Path(out), backend=make_backend(name, workers=2))
+            reproduce("fig4", Path(out), options=SweepOptions(backend=make_backend(name, workers=2)))
             seconds[name] = time.perf_counter() - start
             csvs[name] = (Path(out) / "results.csv").read_text()
         print(f"{name:8s} {seconds[name]:6.1f} s", flush=True)

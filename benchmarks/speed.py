@@ -40,6 +40,7 @@ from groupps.algorithms import vb
 from groupps.algorithms.groups import profile
 from groupps.experiments.backends import ProcessBackend, one_blas_thread
 from groupps.experiments.reproduce import EXPERIMENTS, reproduce
+from groupps.experiments.runner import SweepOptions
 from groupps.features import gaussian_time_features
 from groupps.grouping import Grouping
 
@@ -254,7 +255,7 @@ def main() -> None:
     else:
         with tempfile.TemporaryDirectory() as out:
             start = time.perf_counter()
-            reproduce("fig4", Path(out), backend=ProcessBackend(2))
+            reproduce("fig4", Path(out), options=SweepOptions(backend=ProcessBackend(2)))
             results["fig4_wall_s"] = time.perf_counter() - start
         methods = len(EXPERIMENTS["fig4"].methods)
         print(

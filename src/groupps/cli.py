@@ -34,20 +34,26 @@ from groupps.experiments.factors import (
     shared_fraction,
 )
 from groupps.experiments.figures import BANDS, save_figure, sweep_figure, synergy_figure, write_figure
-from groupps.experiments.locomotion import ARS_TABLE_1, DEFAULT_ENVIRONMENTS, locomotion
-from groupps.experiments.locomotion import check as check_locomotion
-from groupps.experiments.metrics import better
+from groupps.experiments.locomotion import ARS_TABLE_1, DEFAULT_ENVIRONMENTS
 from groupps.experiments.profiles import profile_for
-from groupps.experiments.reproduce import EXPERIMENTS, experiment, reproduce, specs
+from groupps.experiments.reproduce import DEFAULT_ITERATIONS, DEFAULT_SEEDS
 from groupps.experiments.results import X_AXES, comparison, read_curves, reference_lines
-from groupps.experiments.runner import NO_GROUPING, FailedRuns, RunSpec, check_sweep, load_run, run_sweep
-from groupps.experiments.scaling import STUDIES, all_specs, experiments, scaling
+from groupps.experiments.runner import (
+    NO_GROUPING,
+    FailedRuns,
+    RunSpec,
+    SweepOptions,
+    check_sweep,
+    load_run,
+    run_sweep,
+)
 from groupps.experiments.stopping import Interrupted, stop_on_signals
-from groupps.experiments.summary import mean_column, p_column, std_column, summarise, summarised_iterations
+from groupps.experiments.studies import NAMES, study
+from groupps.experiments.summary import summarise
+from groupps.experiments.tables import COMPARE_NOTE, ResultTable, comparison_tables, markdown, summary_table
 from groupps.tasks import TASK_FORMS, TASKS, BimanualReaching, make_task
 from groupps.weighting import KEEP, POPULATION_SIZE
 
-DEFAULT_ITERATIONS = 100
 CURVES_FIGURE = "learning_curves.png"
 """The figure ``groupps run`` draws in its output folder, and ``groupps plot`` by default."""
 
@@ -86,7 +92,10 @@ def _add_common(parser: argparse.ArgumentParser) -> None:
         help=f"updates per run (default: {DEFAULT_ITERATIONS}; for locomotion, each environment's budget)",
     )
     parser.add_argument(
-        "--seeds", type=int, help="runs with seeds 0..N-1 (default: 10; 3 for the leg-lift experiments)"
+        "--seeds",
+        type=int,
+        help=f"runs with seeds 0..N-1 (default: {DEFAULT_SEEDS}; 3 for the leg-lift experiments, 5 for "
+        "locomotion)",
     )
     parser.add_argument("--workers", type=int, default=min(2, os.cpu_count() or 1), help="processes")
     parser.add_argument(
@@ -197,7 +206,7 @@ def _add_run(run: argparse.ArgumentParser) -> None:
 
 
 def _add_reproduce(rep: argparse.ArgumentParser) -> None:
-    rep.add_argument("name", help=f"one of: {', '.join([*EXPERIMENTS, *STUDIES])}, locomotion")
+    rep.add_argument("name", help=f"one of: {', '.join(NAMES)}")
     rep.add_argument(
         "--environments",
         nargs="+",
@@ -268,25 +277,13 @@ def _progress(console: Console, description: str, total: int) -> Iterator[Callab
         yield lambda n: bar.advance(job, n)
 
 
-def _print_summary(console: Console, summary: list[dict[str, Any]], metric: str) -> None:
-    checkpoints = summarised_iterations(summary[0], metric)
-    p_at = p_column(checkpoints[-1])
-    has_p = p_at in summary[0]
-    table = Table(title=f"{metric} of the mean policy (mean ± std over seeds)")
-    names = ["method"] if "method" in summary[0] else ["algorithm", "grouping"]
-    for name in (*names, "seeds", *(f"iter {i}" for i in checkpoints)):
-        table.add_column(name)
-    if has_p:
-        table.add_column(f"p vs {summary[0]['reference']}")
-    for entry in summary:
-        cells = [
-            f"{_g(entry[mean_column(metric, i)])} ± {_g(entry[std_column(metric, i)])}" for i in checkpoints
-        ]
-        if has_p:
-            p = entry[p_at]
-            cells.append("" if p == "" else f"{p:.3g}")
-        table.add_row(*(str(entry[n]) for n in names), str(entry["seeds"]), *cells)
-    console.print(table)
+def _print_table(console: Console, table: ResultTable, caption: str | None = None) -> None:
+    shown = Table(title=escape(table.title), caption=caption)
+    for column in table.columns:
+        shown.add_column(escape(column), no_wrap=caption is not None)
+    for row in table.rows:
+        shown.add_row(*(escape(cell) for cell in row))
+    console.print(shown)
 
 
 def _backend(args: argparse.Namespace, console: Console) -> Backend:
@@ -295,7 +292,8 @@ def _backend(args: argparse.Namespace, console: Console) -> Backend:
 
 
 def _run(args: argparse.Namespace, console: Console) -> None:
-    args.seeds = 10 if args.seeds is None else args.seeds
+    args.seeds = DEFAULT_SEEDS if args.seeds is None else args.seeds
+    args.iterations = DEFAULT_ITERATIONS if args.iterations is None else args.iterations
     if args.seeds < 1:
         raise ValueError(f"--seeds must be >= 1, got {args.seeds}")
     task = make_task(args.task)  # for its default grouping and its metric
@@ -325,15 +323,8 @@ def _run(args: argparse.Namespace, console: Console) -> None:
     check_sweep(runs)
     backend = _backend(args, console)
     with _progress(console, f"{args.algorithm} on {args.task}", len(runs) * args.iterations) as advance:
-        rows = run_sweep(
-            runs,
-            args.out,
-            backend=backend,
-            checkpoint_every=args.checkpoint_every,
-            progress=advance,
-            iteration_timeout=args.iteration_timeout,
-        )
-    _print_summary(console, summarise(rows, task.metric), task.metric)
+        rows = run_sweep(runs, args.out, _sweep_options(args, backend, advance))
+    _print_table(console, summary_table(summarise(rows, task.metric), task.metric))
     console.print(f"wrote {args.out / 'results.csv'} and {len(runs)} run folders in {args.out / 'runs'}")
     if not args.no_plot:
         figure = write_figure(sweep_figure(read_curves([args.out])), args.out / CURVES_FIGURE)
@@ -352,17 +343,6 @@ def _plot(args: argparse.Namespace, console: Console) -> None:
     console.print(f"wrote {path}: {methods} methods on {len({c.task for c in curves})} task(s)")
 
 
-COMPARE_COLUMNS = (
-    *("method", "seeds", "rollouts", "mean ± std", "median"),
-    *("p", "Holm", "d", "P(better)", "curve"),
-)
-COMPARE_NOTE = (
-    "p: Welch's t-test, two-sided; Holm: p corrected over the rows (Holm-Bonferroni); d: Cohen's d, "
-    "> 0 when better than the reference; P(better): chance that a seed's value is better than a "
-    "reference seed's; curve: mean of the metric over iterations 0 to the one compared"
-)
-
-
 def _compare(args: argparse.Namespace, console: Console) -> None:
     if args.at is not None and args.at < 0:
         raise ValueError(f"--at must be >= 0, got {args.at}")
@@ -371,47 +351,13 @@ def _compare(args: argparse.Namespace, console: Console) -> None:
     if args.json:
         print(json.dumps([{k: _json_number(v) for k, v in row.items()} for row in rows], indent=2))
         return
-    out = Console(width=max(Console().width, 150))  # standard output; no column folds
-    metric = curves[0].metric
-    for task in dict.fromkeys(r["task"] for r in rows):
-        mine = [r for r in rows if r["task"] == task]
-        title = (
-            f"{task}: {metric} at iteration {mine[0]['iteration']}, against {mine[0]['reference']} "
-            f"({better(metric)} is better)"
-        )
-        cells = [_comparison_cells(r) for r in mine]
-        if args.markdown:
-            lines = [f"| {' | '.join(COMPARE_COLUMNS)} |", "|---" * len(COMPARE_COLUMNS) + "|"]
-            lines += ["| " + " | ".join(c.replace("|", "\\|") for c in row) + " |" for row in cells]
-            print(f"{title}:\n\n" + "\n".join(lines) + "\n")
-            continue
-        table = Table(title=escape(title), caption=COMPARE_NOTE)
-        for column in COMPARE_COLUMNS:
-            table.add_column(column, no_wrap=True)
-        for row in cells:
-            table.add_row(*(escape(cell) for cell in row))
-        out.print(table)
+    tables = comparison_tables(rows, curves[0].metric)
     if args.markdown:
-        print(COMPARE_NOTE + ".")
-
-
-def _comparison_cells(r: dict[str, Any]) -> list[str]:
-    """A row of [`comparison`][groupps.experiments.results.comparison] as the table's cells."""
-    return [
-        r["method"],
-        str(r["seeds"]) if r["seeds"] == r["runs"] else f"{r['seeds']} of {r['runs']}",
-        str(r["rollouts"]),
-        f"{_g(r['mean'])} ± {_g(r['std'])}",
-        _g(r["median"]),
-        *(_g(r[k]) for k in ("welch_p", "holm_p", "cohens_d", "superiority")),
-        f"{_g(r['curve_mean'])} ± {_g(r['curve_std'])}",
-    ]
-
-
-def _g(value: float) -> str:
-    """A number at 3 significant digits, trailing zeros kept (0.0160); blank where it is undefined
-    (the reference's own tests)."""
-    return "" if math.isnan(value) else f"{value:#.3g}".rstrip(".")
+        print("\n".join(markdown(table) for table in tables) + "\n" + COMPARE_NOTE + ".")
+        return
+    out = Console(width=max(Console().width, 150))  # standard output; no column folds
+    for table in tables:
+        _print_table(out, table, caption=COMPARE_NOTE)
 
 
 def _json_number(value: Any) -> Any:
@@ -443,12 +389,9 @@ def _options(pairs: Sequence[str], flag: str) -> str:
 
 def _sweep_options(
     args: argparse.Namespace, backend: Backend, advance: Callable[[int], None]
-) -> dict[str, Any]:
-    """The keyword arguments every experiment takes from the command line."""
-    return dict(
-        seeds=args.seeds,
-        iterations=args.iterations,
-        profile=args.profile,
+) -> SweepOptions:
+    """How the command line's sweeps run."""
+    return SweepOptions(
         backend=backend,
         checkpoint_every=args.checkpoint_every,
         progress=advance,
@@ -456,94 +399,16 @@ def _sweep_options(
     )
 
 
-def _scaling(args: argparse.Namespace, console: Console) -> None:
-    """``reproduce scaling`` or ``reproduce valley``: a study over task families."""
-    args.seeds = 10 if args.seeds is None else args.seeds
-    families = STUDIES[args.name]
-    runs = all_specs(args.seeds, args.iterations, args.profile, families)
-    # the command line's settings are shared by every experiment of the study: checking the first
-    # before the progress bar shows bad input as its error alone (scaling() checks them all)
-    check_sweep(
-        specs(experiments(families)[0][1], seeds=args.seeds, iterations=args.iterations, profile=args.profile)
-    )
-    backend = _backend(args, console)
-    with _progress(console, f"{args.name} ({args.profile})", len(runs) * args.iterations) as advance:
-        options = _sweep_options(args, backend, advance)
-        rows = scaling(args.out, families=families, stem=args.name, **options)
-    table = Table(title=f"final metric at iteration {args.iterations} (mean ± std over seeds)")
-    for name in ("task", "D", "method", "final", "p vs matching", "angle to W* (deg)", "activity = truth"):
-        table.add_column(name)
-    for r in rows:
-        p, angle, match = r["welch_p_vs_matching"], r["angle_deg"], r["activity_match"]
-        table.add_row(
-            r["task"],
-            str(r["action_dim"]),
-            r["method"],
-            f"{r['mean']:.3g} ± {r['std']:.2g}",
-            "" if p == "" else f"{p:.3g}",
-            "" if angle == "" else f"{angle:.0f}",
-            "" if match == "" else f"{match:.0%}",
-        )
-    console.print(table)
-    console.print(
-        f"wrote summary.csv, {args.name}.png and {args.name}.pdf, and one folder per task, in {args.out}"
-    )
-
-
-def _locomotion(args: argparse.Namespace, console: Console) -> None:
-    args.seeds = 5 if args.seeds is None else args.seeds
-    environments = tuple(args.environments or DEFAULT_ENVIRONMENTS)
-    # before the progress bar, so that bad input shows only its error
-    runs = check_locomotion(args.seeds, args.iterations, args.profile, environments)
-    backend = _backend(args, console)
-    with _progress(console, f"locomotion ({args.profile})", sum(r.iterations for r in runs)) as advance:
-        rows = locomotion(args.out, environments=environments, **_sweep_options(args, backend, advance))
-    table = Table(title="return of the mean policy at the end, and training episodes to ARS's threshold")
-    for name in (
-        "environment",
-        "method",
-        "episodes",
-        "final return",
-        "reached",
-        "median episodes",
-        "ARS V2-t",
-    ):
-        table.add_column(name)
-    for r in rows:
-        median = r["median_episodes_to_threshold"]
-        table.add_row(
-            r["environment"],
-            r["method"],
-            str(r["episodes"]),
-            f"{r['final_return_mean']:.1f} ± {r['final_return_std']:.1f}",
-            f"{r['seeds_reaching']} of {r['seeds']} ({r['threshold']:g})",
-            "" if median == "" else f"{median:.0f}",
-            f"{r['ars_v2t_episodes_v1_env']} (v1)",
-        )
-    console.print(table)
-    console.print(
-        f"wrote summary.csv, locomotion.png and locomotion.pdf, and one folder per environment, in {args.out}"
-    )
-
-
 def _reproduce(args: argparse.Namespace, console: Console) -> None:
-    if args.environments is not None and args.name != "locomotion":
-        raise ValueError("--environments applies to reproduce locomotion only")
-    if args.name in STUDIES:
-        _scaling(args, console)
-        return
-    if args.name == "locomotion":
-        _locomotion(args, console)
-        return
-    exp = experiment(args.name)
-    args.seeds = exp.seeds if args.seeds is None else args.seeds
-    runs = specs(exp, seeds=args.seeds, iterations=args.iterations, profile=args.profile)
-    check_sweep(runs)  # before the progress bar, so that bad input shows only its error
+    chosen = study(args.name, args.environments)
+    seeds = chosen.seeds if args.seeds is None else args.seeds
+    iterations = chosen.iterations if args.iterations is None else args.iterations
+    runs = chosen.runs(seeds, iterations, args.profile)  # before the progress bar: bad input shows alone
     backend = _backend(args, console)
-    with _progress(console, f"{args.name} ({args.profile})", len(runs) * args.iterations) as advance:
-        summary = reproduce(args.name, args.out, **_sweep_options(args, backend, advance))
-    _print_summary(console, summary, make_task(exp.task).metric)
-    console.print(f"wrote results.csv, summary.csv, {args.name}.png and {args.name}.pdf in {args.out}")
+    with _progress(console, f"{args.name} ({args.profile})", sum(r.iterations for r in runs)) as advance:
+        rows = chosen.run(args.out, seeds, iterations, args.profile, _sweep_options(args, backend, advance))
+    _print_table(console, chosen.table(rows, iterations))
+    console.print(f"wrote {chosen.writes} in {args.out}")
 
 
 def _inspect(args: argparse.Namespace, console: Console) -> None:
@@ -657,8 +522,6 @@ def main(argv: Sequence[str] | None = None) -> int:
         args = _parser().parse_args(argv)
         if not console.is_terminal:
             console.width = 120  # rich's default of 80 would fold the summary table in logs
-        if getattr(args, "iterations", 0) is None and getattr(args, "name", "") != "locomotion":
-            args.iterations = DEFAULT_ITERATIONS
         # a sweep stops after its iterations; the other commands stop at the first Ctrl-C
         with stop_on_signals() if args.command in SWEEPS else nullcontext():
             COMMANDS[args.command](args, console)

@@ -11,7 +11,7 @@ import pytest
 
 from groupps.cli import main
 from groupps.experiments.backends import LostWorkers, ProcessBackend, make_backend
-from groupps.experiments.runner import RunSpec, run_sweep
+from groupps.experiments.runner import RunSpec, SweepOptions, run_sweep
 
 SPECS = [RunSpec(algorithm=a, grouping=g, seed=s, iterations=4, rollouts=10, keep=5)
          for a, g in (("groups", "four"), ("cmaes", "none")) for s in (0, 1)]  # fmt: skip
@@ -33,14 +33,14 @@ def ray_backend():
 
 def test_process_backend_equals_serial(tmp_path):
     run_sweep(SPECS, tmp_path / "serial")
-    run_sweep(SPECS, tmp_path / "process", backend=make_backend("process", workers=2))
+    run_sweep(SPECS, tmp_path / "process", SweepOptions(backend=make_backend("process", workers=2)))
     assert csv_of(tmp_path / "process") == csv_of(tmp_path / "serial")
 
 
 @pytest.mark.ray
 @pytest.mark.slow
 def test_ray_on_a_local_two_cpu_cluster_equals_serial(tmp_path, ray_backend):
-    run_sweep(SPECS, tmp_path / "ray", backend=ray_backend)
+    run_sweep(SPECS, tmp_path / "ray", SweepOptions(backend=ray_backend))
     run_sweep(SPECS, tmp_path / "serial")
     assert csv_of(tmp_path / "ray") == csv_of(tmp_path / "serial")
 

@@ -12,7 +12,7 @@ from groupps.cli import main
 from groupps.experiments import stats
 from groupps.experiments.locomotion import threshold_line
 from groupps.experiments.results import comparison, read_curves, reference_lines, sweep_folders
-from groupps.experiments.runner import RunSpec, run_sweep
+from groupps.experiments.runner import RunSpec, SweepOptions, run_sweep
 
 from .looking import plot_and_compare, png_size
 
@@ -92,7 +92,7 @@ def test_an_interrupted_sweep_is_read_up_to_the_iteration_every_seed_reached(tmp
             raise Stop
 
     with pytest.raises(Stop):
-        run_sweep(specs, tmp_path, checkpoint_every=2, progress=progress)
+        run_sweep(specs, tmp_path, SweepOptions(checkpoint_every=2, progress=progress))
     (curves,) = read_curves([tmp_path])
     assert curves.seeds == (0, 1) and curves.runs == 3 and curves.last == 4
     assert comparison([curves])[0]["iteration"] == 4

@@ -19,7 +19,7 @@ from groupps import checkpoint
 from groupps.cli import COMMANDS, main
 from groupps.experiments import stopping
 from groupps.experiments.backends import LostWorkers, ProcessBackend
-from groupps.experiments.runner import FailedRuns, RunSpec, _RunState, run, run_sweep
+from groupps.experiments.runner import FailedRuns, RunSpec, SweepOptions, _RunState, run, run_sweep
 
 SPEC = RunSpec(task="synergy-30", grouping="true", iterations=12, rollouts=10, keep=5)
 SWEEP = ["run", "--task", "synergy-30", "--iterations", "20", "--seeds", "2"]
@@ -59,7 +59,7 @@ def test_an_iteration_past_its_deadline_is_run_again_from_the_checkpoint(tmp_pat
 
     straight = run_sweep([SPEC], tmp_path / "straight")
     monkeypatch.setattr(_RunState, "step", hangs_once_at_iteration_7)
-    rows = run_sweep([SPEC], tmp_path / "hung", iteration_timeout=0.5, checkpoint_every=5)
+    rows = run_sweep([SPEC], tmp_path / "hung", SweepOptions(iteration_timeout=0.5, checkpoint_every=5))
     assert hung == [7] and rows == straight
 
 
@@ -75,7 +75,7 @@ def test_a_run_that_always_hangs_is_given_up_by_name_and_the_others_finish(tmp_p
     specs = [SPEC, RunSpec(**{**SPEC.__dict__, "seed": 1})]
     message = r"groups-true-seed1: iteration 3 of groups-true-seed1 took more than 0.3 s"
     with pytest.raises(FailedRuns, match=message):
-        run_sweep(specs, tmp_path, iteration_timeout=0.3)
+        run_sweep(specs, tmp_path, SweepOptions(iteration_timeout=0.3))
     assert (tmp_path / "runs" / "groups-true-seed0" / "policy.npz").is_file()
     assert not (tmp_path / "runs" / "groups-true-seed1" / "policy.npz").exists()
 
@@ -93,7 +93,7 @@ def test_a_worker_hung_outside_python_is_ended_and_its_run_named(tmp_path, monke
     monkeypatch.setattr(_RunState, "step", hangs_in_c)
     specs = [SPEC, RunSpec(**{**SPEC.__dict__, "seed": 1})]
     with pytest.raises(LostWorkers, match="groups-true-seed1"):
-        run_sweep(specs, tmp_path, backend=ProcessBackend(2), iteration_timeout=0.3)
+        run_sweep(specs, tmp_path, SweepOptions(backend=ProcessBackend(2), iteration_timeout=0.3))
     assert (tmp_path / "runs" / "groups-true-seed0" / "policy.npz").is_file()
     assert "Timeout" in (tmp_path / "runs" / "groups-true-seed1" / "hang.log").read_text()  # where it hung
 
@@ -249,12 +249,12 @@ def test_two_signals_during_a_checkpoint_write_leave_no_torn_file(tmp_path, monk
     monkeypatch.setattr("groupps.files.os.fsync", signals_during_the_second_checkpoint)
     out = tmp_path / "stopped"
     with pytest.raises(stopping.Interrupted), stopping.stop_on_signals():
-        run_sweep([spec], out, checkpoint_every=3)
+        run_sweep([spec], out, SweepOptions(checkpoint_every=3))
     assert len(writes) == 4 and not list(out.rglob("*.tmp"))
     saved = checkpoint.load(out / "runs" / spec.name / "checkpoint.ckpt", kind="run")
     assert len(saved.value("rows")) == 4  # the first checkpoint, after iteration 3, whole
     monkeypatch.undo()
-    assert run_sweep([spec], out, checkpoint_every=3) == straight
+    assert run_sweep([spec], out, SweepOptions(checkpoint_every=3)) == straight
 
 
 def test_a_scheduler_signalling_every_process_leaves_no_worker_behind(tmp_path):
@@ -287,10 +287,10 @@ def test_workers_of_a_script_without_the_signal_handling_die_with_their_group(tm
     ends the main process and its workers alike, and leaves none running on."""
     script = (
         "from groupps.experiments.backends import ProcessBackend\n"
-        "from groupps.experiments.runner import RunSpec, run_sweep\n"
+        "from groupps.experiments.runner import RunSpec, SweepOptions, run_sweep\n"
         "specs = [RunSpec(task='synergy-30', grouping='true', seed=s, iterations=400, rollouts=10, keep=5)"
         " for s in range(2)]\n"
-        f"run_sweep(specs, {str(tmp_path / 'sweep')!r}, backend=ProcessBackend(2))\n"
+        f"run_sweep(specs, {str(tmp_path / 'sweep')!r}, SweepOptions(backend=ProcessBackend(2)))\n"
     )
     child = subprocess.Popen([sys.executable, "-c", script], start_new_session=True)
     deadline = time.monotonic() + 60

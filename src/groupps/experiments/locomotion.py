@@ -20,7 +20,7 @@ episodes too).
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -28,17 +28,20 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from groupps.experiments import store
-from groupps.experiments.backends import Backend
 from groupps.experiments.figures import draw_curve, finish_axes, legend_outside, save_figure
 from groupps.experiments.metrics import metric_label
 from groupps.experiments.reproduce import Experiment, cma_family, run_experiment, specs
-from groupps.experiments.runner import NO_GROUPING, RunSpec, check_sweep
+from groupps.experiments.runner import NO_GROUPING, RunSpec, SweepOptions, check_sweep
 from groupps.experiments.summary import MethodKey
 from groupps.names import unknown_name
 from groupps.tasks.gym import LIMB_GROUPS
 
 if TYPE_CHECKING:  # matplotlib is imported where a figure is drawn
     from matplotlib.figure import Figure
+
+
+SEEDS = 5
+"""Runs per method by default: an hour on 2 cores for the default environments."""
 
 
 @dataclass(frozen=True)
@@ -125,7 +128,7 @@ def experiments(environments: Sequence[str] = DEFAULT_ENVIRONMENTS) -> list[tupl
             task=f"gym-state:{env_id}",
             methods=listed,
             reference=listed[0][0],
-            seeds=5,
+            seeds=SEEDS,
         )
         found.append((env_id, exp))
     return found
@@ -205,15 +208,12 @@ def locomotion(
     out: Path,
     *,
     environments: Sequence[str] = DEFAULT_ENVIRONMENTS,
-    seeds: int = 5,
+    seeds: int = SEEDS,
     iterations: int | None = None,
     profile: str = "default",
-    backend: Backend | None = None,
-    checkpoint_every: int = 10,
-    progress: Callable[[int], None] | None = None,
-    iteration_timeout: float | None = None,
+    options: SweepOptions | None = None,
 ) -> list[dict[str, Any]]:
-    """Run the study into ``out`` (``iterations`` None: each environment's budget of
+    """Run the study into ``out`` as ``options`` say (``iterations`` None: each environment's budget of
     `ARS_TABLE_1`); returns the rows of ``out/summary.csv``. Started again on the same folder,
     it skips finished runs and resumes the others."""
     check(seeds, iterations, profile, environments)  # before any file is written
@@ -228,10 +228,7 @@ def locomotion(
             seeds=seeds,
             iterations=iterations or ARS_TABLE_1[env_id].iterations,
             profile=profile,
-            backend=backend,
-            checkpoint_every=checkpoint_every,
-            progress=progress,
-            iteration_timeout=iteration_timeout,
+            options=options,
         )
         results = store.read_csv(out / env_id / "results.csv")
         rows.extend(_method_rows(env_id, exp, results, seeds))

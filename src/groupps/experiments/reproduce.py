@@ -15,14 +15,18 @@ from typing import Any
 from groupps.algorithms import reuses_samples
 from groupps.checks import check_integer
 from groupps.experiments import leglift, store
-from groupps.experiments.backends import Backend
 from groupps.experiments.figures import learning_curves, save_figure
 from groupps.experiments.profiles import profile_for
-from groupps.experiments.runner import NO_GROUPING, RunSpec, run_sweep
+from groupps.experiments.runner import NO_GROUPING, RunSpec, SweepOptions, run_sweep
 from groupps.experiments.summary import MethodKey, summarise
 from groupps.names import unknown_name
 from groupps.tasks import make_task
 from groupps.weighting import KEEP, POPULATION_SIZE
+
+DEFAULT_SEEDS = 10
+"""Runs per method unless an experiment or the command line says otherwise."""
+DEFAULT_ITERATIONS = 100
+"""Updates per run unless the command line says otherwise."""
 
 
 @dataclass(frozen=True)
@@ -38,7 +42,7 @@ class Experiment:
     reuse: int = 0
     """Earlier samples told again each iteration, for the methods that can take them (CMA-ES runs
     with the same new rollouts and no reuse)."""
-    seeds: int = 10
+    seeds: int = DEFAULT_SEEDS
     """The default number of seeds."""
     illustrate: Callable[[Path, Sequence[Mapping[str, Any]]], list[Path]] | None = None
     """Draws extra pictures from the output folder and the result rows, after the runs."""
@@ -155,31 +159,21 @@ def run_experiment(
     stem: str,
     *,
     seeds: int | None = None,
-    iterations: int = 100,
+    iterations: int = DEFAULT_ITERATIONS,
     profile: str = "default",
-    backend: Backend | None = None,
-    checkpoint_every: int = 10,
-    progress: Callable[[int], None] | None = None,
-    iteration_timeout: float | None = None,
+    options: SweepOptions | None = None,
 ) -> list[dict[str, Any]]:
-    """Run ``exp`` (with ``exp.seeds`` seeds unless ``seeds`` is given) and write ``results.csv``,
-    ``summary.csv`` and ``<stem>.png`` / ``.pdf`` into
-    ``out``; started again on the same folder, it skips finished runs and resumes the others (see
-    [`groupps.experiments.runner.run_sweep`][groupps.experiments.runner.run_sweep]).
+    """Run ``exp`` (with ``exp.seeds`` seeds unless ``seeds`` is given) as ``options`` say, and write
+    ``results.csv``, ``summary.csv`` and ``<stem>.png`` / ``.pdf`` into ``out``; started again on the
+    same folder, it skips finished runs and resumes the others (see
+    [`run_sweep`][groupps.experiments.runner.run_sweep]).
 
-    Returns the summary rows (see `groupps.experiments.summary.summarise`) with the method's
-    label and the profile.
+    Returns the summary rows (see [`summarise`][groupps.experiments.summary.summarise]) with the
+    method's label and the profile.
     """
     runs = specs(exp, seeds=exp.seeds if seeds is None else seeds, iterations=iterations, profile=profile)
     metric = make_task(exp.task).metric
-    rows = run_sweep(
-        runs,
-        out,
-        backend=backend,
-        checkpoint_every=checkpoint_every,
-        progress=progress,
-        iteration_timeout=iteration_timeout,
-    )
+    rows = run_sweep(runs, out, options)
     summary = summarise(rows, metric, reference=exp.reference)
     labels = dict(exp.methods)
     for entry in summary:

@@ -536,29 +536,48 @@ def _check_settings(folder: Path, spec: RunSpec) -> None:
         )
 
 
-def run_sweep(
-    specs: Sequence[RunSpec],
-    out: Path,
-    *,
-    backend: Backend | None = None,
-    checkpoint_every: int = 10,
-    progress: Callable[[int], None] | None = None,
-    iteration_timeout: float | None = None,
-) -> list[dict[str, Any]]:
-    """Run every spec not yet finished in ``out``, resuming from checkpoints; write each run's folder
-    as it finishes and ``out/results.csv`` (assembled from the run folders) after each.
+@dataclass(frozen=True)
+class SweepOptions:
+    """How the runs of a sweep execute: the same for every sweep of an experiment or study.
 
-    Stopped by a signal (`stopping`), it raises
-    `Interrupted` with the iterations saved; runs given up
-    after ``iteration_timeout`` are named by `FailedRuns`, raised once the others finished.
+    Attributes
+    ----------
+    backend
+        where the runs execute; None: in this process, one after another
+    checkpoint_every
+        each run is saved every this many iterations
+    progress
+        called with the number of iterations completed since its last call (per iteration on the
+        serial backend, per run otherwise)
+    iteration_timeout
+        seconds an iteration may take: past them the run continues from its checkpoint, at most
+        `RETRIES` more times, and is then given up (None: no limit)
+    """
+
+    backend: Backend | None = None
+    checkpoint_every: int = 10
+    progress: Callable[[int], None] | None = None
+    iteration_timeout: float | None = None
+
+
+def run_sweep(
+    specs: Sequence[RunSpec], out: Path, options: SweepOptions | None = None
+) -> list[dict[str, Any]]:
+    """Run every spec not yet finished in ``out``, resuming from checkpoints, as ``options`` say;
+    write each run's folder as it finishes and ``out/results.csv`` (assembled from the run folders)
+    after each.
+
+    Stopped by a signal ([`stopping`][groupps.experiments.stopping]), it raises
+    `Interrupted` with the iterations saved; runs given up after the iteration time-out are
+    named by `FailedRuns`, raised once the others finished.
 
     All specs, and any run folders already in ``out``, are checked before anything is written: a
-    folder holding another run's config is an error. ``progress(n)`` is called with the number of
-    iterations completed since its last call (per iteration on the serial backend, per run
-    otherwise). Returns all rows, in the order of ``specs``.
+    folder holding another run's config is an error. Returns all rows, in the order of ``specs``.
     """
+    options = options or SweepOptions()
+    progress = options.progress
     result_columns = check_sweep(specs)
-    backend = backend or SerialBackend()
+    backend = options.backend or SerialBackend()
     out = Path(out)
     for spec in specs:
         stored = _stored_spec(run_folder(out, spec))
@@ -590,9 +609,9 @@ def run_sweep(
     execute = partial(
         _execute,
         out=out,
-        checkpoint_every=checkpoint_every,
+        checkpoint_every=options.checkpoint_every,
         on_iteration=(lambda: progress(1)) if serial and progress else None,
-        iteration_timeout=iteration_timeout,
+        iteration_timeout=options.iteration_timeout,
         in_worker=not serial,
     )
     failures = []

@@ -18,7 +18,6 @@ with the true grouping whether the factor activity per group (see
 
 from __future__ import annotations
 
-from collections.abc import Callable
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -26,10 +25,16 @@ import numpy as np
 
 from groupps.algorithms.activity import factor_activity
 from groupps.experiments import store
-from groupps.experiments.backends import Backend
 from groupps.experiments.figures import legend_outside, line_style, save_figure
-from groupps.experiments.reproduce import Experiment, cma_family, run_experiment, specs
-from groupps.experiments.runner import NO_GROUPING, RunSpec, check_sweep, load_run, run_name
+from groupps.experiments.reproduce import (
+    DEFAULT_ITERATIONS,
+    DEFAULT_SEEDS,
+    Experiment,
+    cma_family,
+    run_experiment,
+    specs,
+)
+from groupps.experiments.runner import NO_GROUPING, RunSpec, SweepOptions, check_sweep, load_run, run_name
 from groupps.experiments.summary import MethodKey, mean_column, p_column, std_column
 from groupps.tasks import make_task
 from groupps.tasks.synergy import PlantedSynergyTask, subspace_angles_deg
@@ -81,13 +86,14 @@ def experiments(families: tuple[str, ...] = STUDIES["scaling"]) -> list[tuple[st
     return found
 
 
-def all_specs(seeds: int, iterations: int, profile: str, families: tuple[str, ...]) -> list[RunSpec]:
-    """Every run of the study (unchecked)."""
-    return [
-        spec
-        for _, exp in experiments(families)
-        for spec in specs(exp, seeds=seeds, iterations=iterations, profile=profile)
+def check(seeds: int, iterations: int, profile: str, families: tuple[str, ...]) -> list[RunSpec]:
+    """Check every run of the study (``ValueError`` naming the problem); returns them all."""
+    found = [
+        specs(exp, seeds=seeds, iterations=iterations, profile=profile) for _, exp in experiments(families)
     ]
+    for runs in found:
+        check_sweep(runs)
+    return [spec for runs in found for spec in runs]
 
 
 def _synergy_recovery(
@@ -114,20 +120,16 @@ def _synergy_recovery(
 def scaling(
     out: Path,
     *,
-    seeds: int = 10,
-    iterations: int = 100,
+    seeds: int = DEFAULT_SEEDS,
+    iterations: int = DEFAULT_ITERATIONS,
     profile: str = "default",
     families: tuple[str, ...] = STUDIES["scaling"],
-    backend: Backend | None = None,
-    checkpoint_every: int = 10,
-    progress: Callable[[int], None] | None = None,
     stem: str = "scaling",
-    iteration_timeout: float | None = None,
+    options: SweepOptions | None = None,
 ) -> list[dict[str, Any]]:
-    """Run the study into ``out``; returns the rows of ``out/summary.csv``, and draws
-    ``out/<stem>.png`` / ``.pdf``."""
-    for _, exp in experiments(families):  # check everything before any file is written
-        check_sweep(specs(exp, seeds=seeds, iterations=iterations, profile=profile))
+    """Run the study into ``out`` as ``options`` say; returns the rows of ``out/summary.csv``, and
+    draws ``out/<stem>.png`` / ``.pdf``."""
+    check(seeds, iterations, profile, families)  # everything, before any file is written
     out = Path(out)
     rows: list[dict[str, Any]] = []
     for family, exp in experiments(families):
@@ -139,10 +141,7 @@ def scaling(
             seeds=seeds,
             iterations=iterations,
             profile=profile,
-            backend=backend,
-            checkpoint_every=checkpoint_every,
-            progress=progress,
-            iteration_timeout=iteration_timeout,
+            options=options,
         )
         last = iterations
         for entry in summary:
