@@ -38,15 +38,9 @@ from groupps.experiments.locomotion import ARS_TABLE_1, DEFAULT_ENVIRONMENTS
 from groupps.experiments.profiles import profile_for
 from groupps.experiments.reproduce import DEFAULT_ITERATIONS, DEFAULT_SEEDS
 from groupps.experiments.results import X_AXES, comparison, read_curves, reference_lines
-from groupps.experiments.runner import (
-    NO_GROUPING,
-    FailedRuns,
-    RunSpec,
-    SweepOptions,
-    check_sweep,
-    load_run,
-    run_sweep,
-)
+from groupps.experiments.run_folder import load_run
+from groupps.experiments.runner import FailedRuns, SweepOptions, check_sweep, run_sweep
+from groupps.experiments.spec import NO_GROUPING, RunSpec
 from groupps.experiments.stopping import Interrupted, stop_on_signals
 from groupps.experiments.studies import NAMES, study
 from groupps.experiments.summary import summarise

@@ -74,15 +74,16 @@ def test_unbounded_observations_are_normalised_and_the_statistics_freeze_within_
 
 
 def test_a_normalised_policy_evaluates_the_same_after_save_and_load(tmp_path):
-    from groupps.experiments.runner import RunSpec, load_run, run, save_run
+    from groupps.experiments.runner import RunFolder, RunSpec, run
 
     spec = RunSpec(
         task=SWIMMER, grouping="one", iterations=2, rollouts=10, keep=5, task_options='{"horizon": 20}'
     )
     result = run(spec)
     assert {"obs_mean", "obs_std", "obs_count", "obs_m2"} <= set(result.policy)
-    save_run(result, tmp_path)
-    _, policy = load_run(tmp_path / "runs" / spec.name)
+    folder = RunFolder.of(tmp_path, spec)
+    folder.save(spec, result.rows, result.columns, result.policy)
+    _, policy = folder.load()
     evaluations = []
     for arrays in (result.policy, policy):
         task = make_task(SWIMMER, {"horizon": 20})

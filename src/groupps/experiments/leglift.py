@@ -8,7 +8,8 @@ from pathlib import Path
 from typing import Any
 
 from groupps.experiments import store
-from groupps.experiments.runner import load_run, run_name
+from groupps.experiments.run_folder import load_run
+from groupps.experiments.spec import run_name
 from groupps.tasks import make_task
 
 

@@ -31,7 +31,8 @@ from groupps.experiments import store
 from groupps.experiments.figures import draw_curve, finish_axes, legend_outside, save_figure
 from groupps.experiments.metrics import metric_label
 from groupps.experiments.reproduce import Experiment, cma_family, run_experiment, specs
-from groupps.experiments.runner import NO_GROUPING, RunSpec, SweepOptions, check_sweep
+from groupps.experiments.runner import SweepOptions, check_sweep
+from groupps.experiments.spec import NO_GROUPING, RunSpec
 from groupps.experiments.summary import MethodKey
 from groupps.names import unknown_name
 from groupps.tasks.gym import LIMB_GROUPS

@@ -17,7 +17,8 @@ from groupps.checks import check_integer
 from groupps.experiments import leglift, store
 from groupps.experiments.figures import learning_curves, save_figure
 from groupps.experiments.profiles import profile_for
-from groupps.experiments.runner import NO_GROUPING, RunSpec, SweepOptions, run_sweep
+from groupps.experiments.runner import SweepOptions, run_sweep
+from groupps.experiments.spec import NO_GROUPING, RunSpec
 from groupps.experiments.summary import MethodKey, summarise
 from groupps.names import unknown_name
 from groupps.tasks import make_task

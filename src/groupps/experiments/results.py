@@ -20,7 +20,8 @@ from numpy.typing import NDArray
 
 from groupps.experiments import stats, store
 from groupps.experiments.metrics import better
-from groupps.experiments.runner import BASE_COLUMNS, NO_GROUPING, saved_rows
+from groupps.experiments.run_folder import RunFolder
+from groupps.experiments.spec import BASE_COLUMNS, NO_GROUPING
 from groupps.names import unknown_name
 
 X_AXES = ("iterations", "rollouts")
@@ -118,12 +119,13 @@ METHOD_FIELDS = ("task", "algorithm", "grouping", "profile")
 def _methods(sweep: Path) -> dict[Method, dict[int, list[dict[str, Any]] | None]]:
     """The runs of a sweep folder by method and seed: their rows, None for a run not started."""
     methods: dict[Method, dict[int, list[dict[str, Any]] | None]] = {}
-    for run in sorted((sweep / "runs").iterdir()):
-        if not (run / "config.json").is_file():
+    for path in sorted((sweep / "runs").iterdir()):
+        folder = RunFolder(path)
+        spec = folder.spec() if path.is_dir() else None
+        if spec is None:
             continue
-        spec = store.read_json(run / "config.json")
-        key: Method = tuple(str(spec.get(name)) for name in METHOD_FIELDS)  # type: ignore[assignment]
-        methods.setdefault(key, {})[int(spec.get("seed", 0))] = saved_rows(run)
+        key = (spec.task, spec.algorithm, spec.grouping, spec.profile)
+        methods.setdefault(key, {})[spec.seed] = folder.saved_rows()
     listed = store.read_csv(sweep / "results.csv") if (sweep / "results.csv").is_file() else []
     order = list(dict.fromkeys(tuple(row[name] for name in METHOD_FIELDS) for row in listed))
     return dict(sorted(methods.items(), key=lambda item: (_index(order, item[0]), item[0])))

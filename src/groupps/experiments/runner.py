@@ -1,22 +1,13 @@
-"""Running optimisers on tasks: one run, and sweeps of runs with their result files.
+"""Running optimisers on tasks: one run, and sweeps of runs into their folders.
 
-A sweep writes, under its output folder::
-
-    runs/<algorithm>-<grouping>-seed<seed>/config.json      the run's spec, written first
-    runs/<algorithm>-<grouping>-seed<seed>/settings.json    the optimiser's settings the spec gave
-    runs/<algorithm>-<grouping>-seed<seed>/checkpoint.ckpt  the run so far, every few iterations
-    runs/<algorithm>-<grouping>-seed<seed>/metrics.csv      one row per iteration, when finished
-    runs/<algorithm>-<grouping>-seed<seed>/policy.npz       the final policy (M, W, tau, alpha, ...)
-    results.csv                                             every finished run's rows
-
-Every file is written atomically (a temporary file, then a rename). Started again with the same
-settings after a crash (Ctrl-C, ``kill -9``, a lost machine), a sweep skips the finished runs and
-continues the others from their last checkpoint, with exactly the numbers of an uninterrupted sweep
-(a run folder whose optimiser settings differ from the ones its spec gives now, because a profile
-changed between versions, is refused):
-a checkpoint ([`groupps.checkpoint`][groupps.checkpoint], no code in it) holds the spec, the optimiser's
-state, the
-state of the task's and the reuse's random generators, the rows so far and the last iteration's
+A sweep writes, under its output folder, one folder per run
+([`run_folder`][groupps.experiments.run_folder]) and ``results.csv``, every finished run's rows.
+Started again with the same settings after a crash (Ctrl-C, ``kill -9``, a lost machine), a sweep
+skips the finished runs and continues the others from their last checkpoint, with exactly the
+numbers of an uninterrupted sweep (a run folder whose optimiser settings differ from the ones its
+spec gives now, because a profile changed between versions, is refused): a checkpoint
+([`groupps.checkpoint`][groupps.checkpoint], no code in it) holds the spec, the optimiser's state,
+the state of the task's and the reuse's random generators, the rows so far and the last iteration's
 told arrays (for reuse).
 """
 
@@ -34,164 +25,32 @@ import numpy as np
 from numpy.typing import NDArray
 
 from groupps import checkpoint
-from groupps.algorithms import (
-    Optimizer,
-    algorithm_module,
-    make_optimizer,
-    reuses_samples,
-    settings_of,
-    takes_cma_options,
-    uses_groups,
-)
+from groupps.algorithms import Optimizer, algorithm_module
 from groupps.checks import check_integer
 from groupps.experiments import stopping, store
 from groupps.experiments.backends import RETRIES, Backend, SerialBackend, one_blas_thread
-from groupps.grouping import Grouping
-from groupps.names import unknown_name
+from groupps.experiments.run_folder import RunFolder, load_run
+from groupps.experiments.spec import BASE_COLUMNS, NO_GROUPING, RunSpec, columns, run_name
 from groupps.state import StateReader, generator_state
-from groupps.tasks import Task, grouping_of, make_task
-from groupps.weighting import KEEP, POPULATION_SIZE
+from groupps.tasks import Task
 
 Array = NDArray[np.float64]
 
-NO_GROUPING = "none"
-"""The grouping name of runs of algorithms that take no groups."""
-
-BASE_COLUMNS = ("task", "algorithm", "grouping", "profile", "seed", "iteration", "rollouts")
-
-
-@dataclass(frozen=True)
-class RunSpec:
-    """Everything that determines one run: the same spec gives the same numbers."""
-
-    task: str = "bimanual"
-    algorithm: str = "groups"
-    grouping: str = "four"
-    seed: int = 0
-    iterations: int = 100
-    rollouts: int = POPULATION_SIZE
-    keep: int = KEEP
-    profile: str = "default"
-    reuse: int = 0
-    """Samples drawn at random from the previous iteration's set and told again with the new ones
-    (the paper's leg-lift protocol: 10 new, 10 reused, the best 10 of the 20 used)."""
-    cma_options: str = ""
-    """pycma options for the CMA-ES family, as a JSON object (``""``: none), for example
-    ``'{"CMA_elitist": true}'``; a string, so that the spec stays hashable and round-trips through
-    ``config.json``."""
-    task_options: str = ""
-    """Options of the task (keyword arguments of its constructor, see
-    [`make_task`][groupps.tasks.make_task]) as a JSON object, for example ``'{"horizon": 1000}'``."""
-    settings: str = ""
-    """Settings of the algorithm that replace its profile's (the fields of its ``Config``, as
-    ``groupps list algorithms`` shows them) as a JSON object, for example ``'{"latent_dim": 1}'``; a
-    starting variance given here is taken as it is (the task's exploration scale does not apply).
-    ``rollouts``, ``keep`` and ``cma_options`` are their own fields."""
-
-    def parsed_cma_options(self) -> dict[str, Any]:
-        """``cma_options`` as a dict; ``ValueError`` unless it is a JSON object."""
-        return _json_object(self.cma_options, "cma_options")
-
-    def parsed_task_options(self) -> dict[str, Any]:
-        """``task_options`` as a dict; ``ValueError`` unless it is a JSON object."""
-        return _json_object(self.task_options, "task_options")
-
-    def parsed_settings(self) -> dict[str, Any]:
-        """``settings`` as a dict; ``ValueError`` unless it is a JSON object of the algorithm's
-        settings, naming an unknown one with the close ones (their values are checked by
-        `build`)."""
-        settings = _json_object(self.settings, "settings")
-        own = {"population_size": "rollouts", "keep": "keep", "options": "cma_options"}
-        known = [s for s in settings_of(self.algorithm) if s not in own]
-        for name in settings:
-            if name in own:
-                raise ValueError(f"{name!r} is not given as a setting but as the run's {own[name]}")
-            if name not in known:
-                raise unknown_name("setting", name, known, f" of {self.algorithm}")
-        return settings
-
-    @property
-    def name(self) -> str:
-        """The run's folder name (see `run_name`)."""
-        return run_name(self.algorithm, self.grouping, self.seed)
-
-    def check(self) -> None:
-        """``ValueError`` naming the first bad setting that can be told without building the task:
-        the numbers, the reuse, the pycma options and whether the algorithm takes a grouping (the
-        task's options and the grouping's name are checked by `build`, which needs the task)."""
-        for field_name in ("iterations", "rollouts", "keep"):
-            check_integer(field_name, getattr(self, field_name))
-        check_integer("seed", self.seed, minimum=0)
-        if self.keep > self.rollouts and "keep" in settings_of(self.algorithm):
-            raise ValueError(f"keep ({self.keep}) must not exceed rollouts ({self.rollouts})")
-        if int(self.reuse) != self.reuse or not 0 <= self.reuse <= self.rollouts:
-            raise ValueError(f"reuse must be an integer in 0..rollouts={self.rollouts}, got {self.reuse}")
-        if self.reuse and not reuses_samples(self.algorithm):
-            raise ValueError(f"{self.algorithm} cannot be told reused samples (reuse must be 0)")
-        self.parsed_settings()
-        if self.parsed_cma_options() and not takes_cma_options(self.algorithm):
-            raise ValueError(f"pycma options apply to the CMA-ES family only, not to {self.algorithm}")
-        if uses_groups(self.algorithm) and self.grouping == NO_GROUPING:
-            groupings = ", ".join(make_task(self.task, self.parsed_task_options()).groupings)
-            raise ValueError(f"{self.algorithm} needs a grouping; {self.task} has: {groupings}")
-        if not uses_groups(self.algorithm) and self.grouping != NO_GROUPING:
-            raise ValueError(
-                f"{self.algorithm} does not use groups: its grouping must be {NO_GROUPING!r}, "
-                f"got {self.grouping!r}"
-            )
-
-    def build(self, overrides: Mapping[str, Any] | None = None) -> tuple[Task, Optimizer]:
-        """The task and a fresh optimiser, after `check`; ``ValueError`` for any bad setting.
-        ``overrides`` are keyword arguments of the optimiser that replace its profile's (for
-        studies of options that no profile names)."""
-        self.check()
-        cma_options = self.parsed_cma_options()
-        task = make_task(self.task, self.parsed_task_options())
-        task.seed(np.random.SeedSequence([self.seed, 1]))  # a stream apart from the optimiser's
-        grouping = (
-            grouping_of(task, self.grouping)
-            if uses_groups(self.algorithm)
-            else Grouping((tuple(range(task.action_dim)),), NO_GROUPING)
-        )
-        optimizer = make_optimizer(
-            self.algorithm,
-            task.features,
-            grouping,
-            profile=self.profile,
-            seed=np.random.SeedSequence(self.seed),
-            exploration_scale=task.exploration_scale,
-            population_size=self.rollouts,
-            **({"keep": self.keep} if "keep" in settings_of(self.algorithm) else {}),  # CMA-ES ranks all
-            **({"options": cma_options} if cma_options else {}),
-            **{**self.parsed_settings(), **(overrides or {})},
-        )
-        return task, optimizer
-
-
-def run_name(algorithm: str, grouping: str, seed: int) -> str:
-    """The folder name of a run, ``<algorithm>-<grouping>-seed<seed>`` (a written-out grouping's
-    separators replaced: ``0,1;2`` -> ``0-1_2``)."""
-    grouping = grouping.replace(" ", "").replace(",", "-").replace(";", "_")
-    return f"{algorithm}-{grouping}-seed{seed}"
-
-
-def _json_object(text: str, field_name: str) -> dict[str, Any]:
-    """``text`` read as a JSON object (``""``: an empty one); ``ValueError`` naming the field."""
-    if not text:
-        return {}
-    try:
-        value = json.loads(text)
-    except json.JSONDecodeError as error:
-        raise ValueError(f"{field_name} is not JSON: {error}") from None
-    if not isinstance(value, dict):
-        raise ValueError(f"{field_name} must be a JSON object, got {text!r}")
-    return value
-
-
-def columns(task: Task) -> tuple[str, ...]:
-    """The result columns of a task's runs: its metric and any ``extra_metrics`` it reports."""
-    extra = task.extra_metrics
-    return (*BASE_COLUMNS, task.metric, *extra, "policy_return", "mean_return", "exploration_rms")
+__all__ = [  # the names of a run's spec and folder are here too, where sweeps are run
+    "BASE_COLUMNS",
+    "NO_GROUPING",
+    "FailedRuns",
+    "RunFolder",
+    "RunResult",
+    "RunSpec",
+    "SweepOptions",
+    "check_sweep",
+    "columns",
+    "load_run",
+    "run",
+    "run_name",
+    "run_sweep",
+]
 
 
 @dataclass(frozen=True)
@@ -203,9 +62,6 @@ class RunResult:
     rows: list[dict[str, Any]]
     columns: tuple[str, ...]
     policy: dict[str, np.ndarray]
-
-
-CHECKPOINT = "checkpoint.ckpt"
 
 
 def run(
@@ -260,7 +116,7 @@ def _hang_log(checkpoint_path: Path | None, wanted: bool) -> Iterator[IO[str] | 
     if not wanted or checkpoint_path is None:
         yield None
         return
-    path = Path(checkpoint_path).parent / "hang.log"
+    path = Path(checkpoint_path).parent / RunFolder.HANG_LOG
     with open(path, "a") as handle:
         yield handle
     if path.stat().st_size == 0:
@@ -392,49 +248,6 @@ def _checked_rows(state: StateReader, names: tuple[str, ...], iterations: int) -
     return rows
 
 
-def run_folder(out: Path, spec: RunSpec) -> Path:
-    """The folder of ``spec``'s run in the sweep folder ``out``."""
-    return Path(out) / "runs" / spec.name
-
-
-def save_run(result: RunResult, out: Path) -> None:
-    """Write a finished run's metrics.csv and policy.npz (last: its presence marks the run finished),
-    then remove its checkpoint."""
-    folder = run_folder(out, result.spec)
-    store.write_json(folder / "config.json", asdict(result.spec))
-    store.write_csv(folder / "metrics.csv", result.rows, result.columns)
-    store.write_npz(folder / "policy.npz", result.policy)
-    (folder / CHECKPOINT).unlink(missing_ok=True)
-
-
-def load_run(folder: Path) -> tuple[RunSpec, dict[str, np.ndarray]]:
-    """The spec and final policy of a finished run folder; ``ValueError`` naming what is missing."""
-    folder = Path(folder)
-    spec = _stored_spec(folder)
-    if spec is None or not (folder / "policy.npz").is_file():
-        missing = "config.json" if spec is None else "policy.npz"
-        raise ValueError(f"{folder} is not a finished run folder: {missing} is missing")
-    with np.load(folder / "policy.npz") as arrays:
-        return spec, {name: arrays[name] for name in arrays.files}
-
-
-def _stored_spec(folder: Path) -> RunSpec | None:
-    config = folder / "config.json"
-    if not config.is_file():
-        return None
-    try:
-        return RunSpec(**json.loads(config.read_text()))
-    except (json.JSONDecodeError, TypeError) as error:
-        raise ValueError(f"{config} is not a run config: {error}") from None
-
-
-def _finished_rows(folder: Path) -> list[dict[str, Any]] | None:
-    """The rows of a finished run folder, or None when the run has not finished."""
-    if (folder / "policy.npz").is_file() and (folder / "metrics.csv").is_file():
-        return store.read_csv(folder / "metrics.csv")
-    return None
-
-
 @dataclass(frozen=True)
 class RunFailure:
     """A run of a sweep given up, and why."""
@@ -463,7 +276,7 @@ def _execute(
     """One run of a sweep, checkpointed in its folder; the driver writes its final files. A run
     whose iteration passes ``iteration_timeout`` is continued from its checkpoint up to
     `RETRIES` more times, then given up."""
-    path = run_folder(out, spec) / CHECKPOINT
+    path = RunFolder.of(out, spec).checkpoint
     with one_blas_thread():
         for _ in range(RETRIES + 1):
             try:
@@ -509,29 +322,28 @@ def _settings_text(settings: Mapping[str, Any]) -> str:
     return json.dumps(settings, indent=2, sort_keys=True)
 
 
-def _check_settings(folder: Path, spec: RunSpec) -> None:
+def _check_settings(folder: RunFolder, spec: RunSpec) -> None:
     """``ValueError`` when the run folder holds work (a checkpoint or a finished run) of other
     optimiser settings than ``spec`` gives now, or of a version that did not record them (a folder
     without a ``config.json`` is left to the other checks). A setting that the folder does not name,
     added in a later version, matches at the value the folder's run was made with
     ([`settings_of_earlier_files`][groupps.algorithms.base.Config.settings_of_earlier_files])."""
-    has_work = (folder / CHECKPOINT).is_file() or (folder / "policy.npz").is_file()
-    if not (has_work and (folder / "config.json").is_file()):
+    if not (folder.has_work() and folder.spec() is not None):
         return
-    path = folder / "settings.json"
-    if not path.is_file():
+    stored = folder.settings()
+    if stored is None:
         raise ValueError(
-            f"{folder} holds a run of an earlier groupps that did not record its settings, which may "
-            "have changed since (the default profile of groups and pepper did after 0.3.0): use "
+            f"{folder.path} holds a run of an earlier groupps that did not record its settings, which "
+            "may have changed since (the default profile of groups and pepper did after 0.3.0): use "
             "another output folder"
         )
-    stored, now = json.loads(path.read_text()), json.loads(_checked(spec).settings)
+    now = json.loads(_checked(spec).settings)
     earlier = algorithm_module(spec.algorithm).OPTIMIZER.config_class.settings_of_earlier_files()
     expected = {**json.loads(_settings_text(earlier)), **stored}
     changed = sorted(key for key in {*expected, *now} if expected.get(key) != now.get(key))
     if changed:
         raise ValueError(
-            f"{folder} holds a run made with other settings of profile {spec.profile!r} "
+            f"{folder.path} holds a run made with other settings of profile {spec.profile!r} "
             f"({', '.join(changed)} differ): use another output folder"
         )
 
@@ -579,14 +391,15 @@ def run_sweep(
     result_columns = check_sweep(specs)
     backend = options.backend or SerialBackend()
     out = Path(out)
+    folders = {spec.name: RunFolder.of(out, spec) for spec in specs}
     for spec in specs:
-        stored = _stored_spec(run_folder(out, spec))
+        stored = folders[spec.name].spec()
         if stored is not None and stored != spec:
             raise ValueError(
-                f"{run_folder(out, spec)} holds a run with other settings ({stored}); "
+                f"{folders[spec.name].path} holds a run with other settings ({stored}); "
                 "use another output folder"
             )
-        _check_settings(run_folder(out, spec), spec)
+        _check_settings(folders[spec.name], spec)
     rows_of: dict[str, list[dict[str, Any]]] = {}
 
     def record(name: str, rows: list[dict[str, Any]]) -> None:
@@ -596,10 +409,9 @@ def run_sweep(
 
     todo = []
     for spec in specs:
-        finished = _finished_rows(run_folder(out, spec))
+        finished = folders[spec.name].finished_rows()
         if finished is None:
-            store.write_json(run_folder(out, spec) / "config.json", asdict(spec))
-            store.write_text(run_folder(out, spec) / "settings.json", _checked(spec).settings + "\n")
+            folders[spec.name].start(spec, _checked(spec).settings)
             todo.append(spec)
         else:
             record(spec.name, finished)
@@ -620,41 +432,14 @@ def run_sweep(
             if isinstance(result, RunFailure):
                 failures.append(result)
                 continue
-            save_run(result, out)
+            folders[result.spec.name].save(result.spec, result.rows, result.columns, result.policy)
             record(result.spec.name, result.rows)
             if progress and not serial:
                 progress(result.spec.iterations)
     except stopping.Interrupted as stop:
-        done = sum(_saved_iterations(run_folder(out, spec)) for spec in specs)
+        done = sum(folder.saved_iterations() for folder in folders.values())
         number = stopping.requested() or stop.signal_number  # this process's own, not a worker's
         raise stopping.Interrupted(number, done, sum(s.iterations for s in specs)) from None
     if failures:
         raise FailedRuns(failures)
     return [row for spec in specs for row in rows_of[spec.name]]
-
-
-def _saved_iterations(folder: Path) -> int:
-    """The iterations a run folder holds: all of a finished run's, its checkpoint's, or none."""
-    try:
-        rows = saved_rows(folder)
-    except ValueError:
-        return 0
-    return 0 if rows is None else len(rows) - 1
-
-
-def saved_rows(folder: Path) -> list[dict[str, Any]] | None:
-    """The rows a run folder holds, from iteration 0: a finished run's (``metrics.csv``, cells as
-    strings), else those of its checkpoint (a run under way or interrupted; numbers as numbers),
-    else None; ``ValueError`` naming the file if the checkpoint is damaged."""
-    folder = Path(folder)
-    finished = _finished_rows(folder)
-    if finished is not None:
-        return finished
-    if not (folder / CHECKPOINT).is_file():
-        return None
-    saved = checkpoint.load(folder / CHECKPOINT, kind="run")
-    rows = saved.items("rows")
-    for i, row in enumerate(rows):
-        if not isinstance(row, dict) or row.get("iteration") != i:
-            raise saved.error(f"rows[{i}]", "must be row number i")
-    return rows

@@ -34,7 +34,9 @@ from groupps.experiments.reproduce import (
     run_experiment,
     specs,
 )
-from groupps.experiments.runner import NO_GROUPING, RunSpec, SweepOptions, check_sweep, load_run, run_name
+from groupps.experiments.run_folder import load_run
+from groupps.experiments.runner import SweepOptions, check_sweep
+from groupps.experiments.spec import NO_GROUPING, RunSpec, run_name
 from groupps.experiments.summary import MethodKey, mean_column, p_column, std_column
 from groupps.tasks import make_task
 from groupps.tasks.synergy import PlantedSynergyTask, subspace_angles_deg

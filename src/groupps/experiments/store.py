@@ -35,17 +35,6 @@ def write_csv(path: Path, rows: Sequence[Mapping[str, Any]], columns: Sequence[s
     write_text(path, buffer.getvalue())
 
 
-def read_json(path: Path) -> dict[str, Any]:
-    """The JSON object in ``path``; ``ValueError`` naming the file if it is damaged or not an object."""
-    try:
-        data = json.loads(Path(path).read_text())
-    except (json.JSONDecodeError, UnicodeDecodeError) as error:
-        raise ValueError(f"{path} is not a JSON file: {error}") from None
-    if not isinstance(data, dict):
-        raise ValueError(f"{path} must hold a JSON object, got {type(data).__name__}")
-    return data
-
-
 def read_csv(path: Path) -> list[dict[str, str]]:
     """Rows of a CSV file as dictionaries of strings."""
     with open(path, newline="") as handle:

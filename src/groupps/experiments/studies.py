@@ -12,7 +12,8 @@ from typing import Any
 
 from groupps.experiments import locomotion, scaling
 from groupps.experiments.reproduce import DEFAULT_ITERATIONS, DEFAULT_SEEDS, EXPERIMENTS, reproduce, specs
-from groupps.experiments.runner import RunSpec, SweepOptions, check_sweep
+from groupps.experiments.runner import SweepOptions, check_sweep
+from groupps.experiments.spec import RunSpec
 from groupps.experiments.tables import ResultTable, locomotion_table, scaling_table, summary_table
 from groupps.names import unknown_name
 from groupps.tasks import make_task
