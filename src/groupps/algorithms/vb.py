@@ -21,7 +21,7 @@ from __future__ import annotations
 import warnings
 from collections.abc import Sequence
 from dataclasses import KW_ONLY, dataclass, field, replace
-from typing import Any, TypedDict
+from typing import TypedDict
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -90,6 +90,26 @@ class Priors:
             check_positive(name, getattr(self, name))
         if self.ard_rank is not None and (int(self.ard_rank) != self.ard_rank or self.ard_rank < 1):
             raise ValueError(f"ard_rank must be None or an integer >= 1, got {self.ard_rank}")
+
+
+def _checked_controllers(
+    controllers: ArrayLike,
+    features: ArrayLike,
+    weights: ArrayLike,
+    groups: Grouping | Sequence[Sequence[int]],
+) -> tuple[Array, Array, Grouping, Array]:
+    """The arguments of `GFAData.from_controllers`, checked: controllers (N, D, p) finite, features
+    (T, p) or (N, T, p), the grouping of the D dimensions and the weights (N,)."""
+    k = np.asarray(controllers, dtype=np.float64)
+    if k.ndim != 3:
+        raise ValueError(f"controllers must have shape (N, D, p), got {k.shape}")
+    n, d, p = k.shape
+    if not np.all(np.isfinite(k)):
+        raise ValueError("controllers contain non-finite values")
+    phi = check_features(features, p, n)
+    grouping = as_grouping(groups)
+    grouping.check_action_dim(d)
+    return k, phi, grouping, _check_weights(weights, n)
 
 
 def _check_weights(weights: ArrayLike, n: int) -> Array:
@@ -251,16 +271,9 @@ class GFAData:
         groups
             as for `build`
         """
-        k = np.asarray(controllers, dtype=np.float64)
-        if k.ndim != 3:
-            raise ValueError(f"controllers must have shape (N, D, p), got {k.shape}")
-        n, d, p = k.shape
-        if not np.all(np.isfinite(k)):
-            raise ValueError("controllers contain non-finite values")
-        phi = check_features(features, p, n)
-        grouping = as_grouping(groups)
-        grouping.check_action_dim(d)
-        w = _check_weights(weights, n)
+        # over 60 lines for its docstring, which derives the virtual steps; the body is 25
+        k, phi, grouping, w = _checked_controllers(controllers, features, weights, groups)
+        n, _, p = k.shape
         s = np.einsum("...tp,...tp->...t", phi, phi)
         if phi.ndim == 2:
             gram = (phi / s[:, None]).T @ phi
@@ -592,7 +605,7 @@ def initial_posterior(
     m, w = np.ascontiguousarray(m), np.ascontiguousarray(w)
     z_mean, z_scale, w_cov = np.empty((n * t, k)), np.empty((k, k)), np.zeros((g, k, k))
     # update_z's arithmetic, compiled (this runs at every GrouPS update)
-    vb_kernel.initial_latents(*_kernel_data(data), m, w, w_cov, tau, z_mean, z_scale)
+    vb_kernel.initial_latents(_kernel_data(data), m, w, w_cov, tau, z_mean, z_scale)
     return GFAPosterior(
         m_mean=m,
         m_cov=np.zeros((g, p, p)),
@@ -607,17 +620,35 @@ def initial_posterior(
     )
 
 
-def _kernel_data(data: GFAData) -> tuple[Array, Array, Array, NDArray[np.int64], Array]:
-    """The data as `vb_kernel` takes it: actions (R, D), the feature basis (B, P) (one rollout's
-    features when all rollouts share them, else all R rows), step weights (R,), group_of (D,) and the
-    group sizes (G,)."""
+def _kernel_data(data: GFAData) -> vb_kernel.Data:
+    """The data as [`vb_kernel`][groupps.algorithms.vb_kernel] takes it (see its ``Data``): the
+    feature basis is one rollout's features when all rollouts share them, else all R rows."""
     shared = data.features.strides[0] == 0  # a broadcast view: every rollout has the same features
-    return (
-        np.ascontiguousarray(data.flat_actions),
-        np.ascontiguousarray(data.features[0] if shared else data.flat_features),
-        np.ascontiguousarray(data.flat_step_weight),
-        data.grouping.group_of.astype(np.int64),
-        data.grouping.sizes.astype(np.float64),
+    return vb_kernel.Data(
+        actions=np.ascontiguousarray(data.flat_actions),
+        basis=np.ascontiguousarray(data.features[0] if shared else data.flat_features),
+        step_weight=np.ascontiguousarray(data.flat_step_weight),
+        group_of=data.grouping.group_of.astype(np.int64),
+        sizes=data.grouping.sizes.astype(np.float64),
+        gram_vectors=np.ascontiguousarray(data.gram_eigenvectors),
+        gram_values=data.gram_eigenvalues,
+        weighted_steps=float(data.weighted_steps),
+        log_2pi_s=float(data.log_2pi_s),
+    )
+
+
+def _kernel_prior(priors: Priors, data: GFAData) -> vb_kernel.Prior:
+    """The priors as the kernel takes them, with the posterior shapes of alpha and tau: after the
+    first sweep they are constants, and so are their digamma and gammaln."""
+    shapes = np.stack(gamma_shapes(priors, data))
+    return vb_kernel.Prior(
+        m_prior=np.ascontiguousarray(priors.m_prior, dtype=np.float64),
+        sigma2=float(priors.sigma2),
+        a_alpha=float(priors.a_alpha),
+        b_alpha=float(priors.b_alpha),
+        a_tau=float(priors.a_tau),
+        b_tau=float(priors.b_tau),
+        shape_stats=np.stack([shapes, digamma(shapes), gammaln(shapes)], axis=1),
     )
 
 
@@ -976,63 +1007,52 @@ def fit_posterior(
         raise ValueError(f"tol must be >= 0 or None, got {tol}")
     if priors.ard_rank is not None:
         return _fit_numpy(post, data, priors, max_sweeps=max_sweeps, tol=tol, rotation=rotation)
-    kernel_data = _kernel_data(data)
-    # After the first sweep the Gamma shapes are these constants, so are their digamma and gammaln.
-    shapes = np.stack(gamma_shapes(priors, data))
-    shape_stats = np.stack([shapes, digamma(shapes), gammaln(shapes)], axis=1)
-    state: dict[str, Any] = {
-        "m_mean": post.m_mean,
-        "m_cov": post.m_cov,
-        "w_mean": post.w_mean,
-        "w_cov": post.w_cov,
-        "z_mean": _flat_z(post),
-        "z_scale": post.z_scale,
-        "alpha_rate": post.alpha_rate,
-        "tau_rate": post.tau_rate,
-    }
-    state = {name: np.array(value, dtype=np.float64, order="C") for name, value in state.items()}
+    return _fit_compiled(post, data, priors, max_sweeps=max_sweeps, tol=tol, rotation=rotation)
+
+
+def _fit_compiled(
+    post: GFAPosterior, data: GFAData, priors: Priors, *, max_sweeps: int, tol: float | None, rotation: bool
+) -> GFAPosterior:
+    """`fit_posterior` by the compiled sweeps, on copies of the posterior's arrays."""
+    kernel_post = vb_kernel.Posterior(
+        **{
+            name: np.array(value, dtype=np.float64, order="C")
+            for name, value in (
+                ("m_mean", post.m_mean),
+                ("m_cov", post.m_cov),
+                ("w_mean", post.w_mean),
+                ("w_cov", post.w_cov),
+                ("z_mean", _flat_z(post)),
+                ("z_scale", post.z_scale),
+                ("alpha_rate", post.alpha_rate),
+                ("tau_rate", post.tau_rate),
+            )
+        }
+    )
+    prior = _kernel_prior(priors, data)
     history = np.empty(max_sweeps)
-    compiled_data = vb_kernel.Data(
-        *kernel_data,
-        np.ascontiguousarray(data.gram_eigenvectors),
-        data.gram_eigenvalues,
-        float(data.weighted_steps),
-        float(data.log_2pi_s),
-    )
-    compiled_prior = vb_kernel.Prior(
-        np.ascontiguousarray(priors.m_prior, dtype=np.float64),
-        float(priors.sigma2),
-        float(priors.a_alpha),
-        float(priors.b_alpha),
-        float(priors.a_tau),
-        float(priors.b_tau),
-        shape_stats,
-    )
     n_sweeps, converged = vb_kernel.sweeps(
-        compiled_data,
-        compiled_prior,
-        vb_kernel.Posterior(**state),
-        bool(rotation),
-        int(max_sweeps),
-        -1.0 if tol is None else float(tol),
-        history,
+        _kernel_data(data), prior, kernel_post, bool(rotation), int(max_sweeps), _kernel_tol(tol), history
     )
-    state["z_mean"] = state["z_mean"].reshape(post.z_mean.shape)
     return replace(
         post,
-        **state,
-        alpha_shape=shapes[0],
-        tau_shape=shapes[1],
+        **{**kernel_post._asdict(), "z_mean": kernel_post.z_mean.reshape(post.z_mean.shape)},
+        alpha_shape=prior.shape_stats[0, 0].copy(),
+        tau_shape=prior.shape_stats[1, 0].copy(),
         elbo=tuple(float(e) for e in history[:n_sweeps]),
         converged=bool(converged),
     )
 
 
+def _kernel_tol(tol: float | None) -> float:
+    """``tol`` as the compiled stopping rule takes it: a negative number for never."""
+    return -1.0 if tol is None else float(tol)
+
+
 def _converged(history: Sequence[float], tol: float | None) -> bool:
-    """The stopping rule of `fit_posterior` after the sweeps whose ELBOs are ``history``."""
-    return (
-        tol is not None and len(history) > 1 and history[-1] - history[-2] <= tol * max(1.0, abs(history[-1]))
-    )
+    """The stopping rule of `fit_posterior` after the sweeps whose ELBOs are ``history`` (the
+    compiled sweeps' own, `vb_kernel.elbo_converged`)."""
+    return len(history) > 1 and vb_kernel.elbo_converged(history[-2], history[-1], _kernel_tol(tol))
 
 
 def _fit_numpy(
@@ -1106,6 +1126,7 @@ def fit_group_factor_analysis(
     GFAPosterior
         ``m_mean`` (D, p), ``w_mean`` (D, K), ``alpha_mean`` (G, K), ``tau_mean`` (G,), ``elbo``...
     """
+    # over 60 lines for its docstring, every argument described; the body is 25
     check_integer("latent_dim", latent_dim)
     data = GFAData.build(actions, features, weights, groups)
     d, p = data.actions.shape[2], data.features.shape[2]
@@ -1122,11 +1143,15 @@ def fit_group_factor_analysis(
     post = initial_posterior(data, m0, w0, np.ones(g), np.ones((g, int(latent_dim))), priors)
     post = fit_posterior(post, data, priors, max_sweeps=max_sweeps, tol=tol, rotation=rotation)
     if tol is not None and not post.converged:
-        rise = post.elbo[-1] - post.elbo[-2] if post.sweeps > 1 else float("nan")
-        warnings.warn(
-            f"the VB fit did not converge in max_sweeps={max_sweeps} sweeps (the ELBO still rose by "
-            f"{rise:.3g} in the last one, tol={tol}); raise max_sweeps",
-            ConvergenceWarning,
-            stacklevel=2,
-        )
+        _warn_unconverged(post, max_sweeps, tol)
     return post
+
+
+def _warn_unconverged(post: GFAPosterior, max_sweeps: int, tol: float) -> None:
+    rise = post.elbo[-1] - post.elbo[-2] if post.sweeps > 1 else float("nan")
+    warnings.warn(
+        f"the VB fit did not converge in max_sweeps={max_sweeps} sweeps (the ELBO still rose by "
+        f"{rise:.3g} in the last one, tol={tol}); raise max_sweeps",
+        ConvergenceWarning,
+        stacklevel=3,  # the caller of fit_group_factor_analysis
+    )

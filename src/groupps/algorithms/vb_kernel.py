@@ -248,15 +248,20 @@ def optimal_rotation(problem, max_steps):
 
 
 @njit(cache=True)
-def initial_latents(
-    actions, basis, step_weight, group_of, sizes, m_mean, w_mean, w_cov, tau, z_mean, z_scale
-):
+def initial_latents(data, m_mean, w_mean, w_cov, tau, z_mean, z_scale):
     """q(z) for a posterior at a point (``vb.initial_posterior``), in place on z_mean (R, K) and
-    z_scale (K, K); arguments as for `sweeps`, tau (G,) E[tau]."""
-    n_basis, d, k = basis.shape[0], actions.shape[1], w_mean.shape[1]
-    _, _, projection = _latent_scale(w_mean, w_cov, tau, group_of, sizes, z_scale)
+    z_scale (K, K); ``data`` a `Data`, the posterior's arrays as for `Posterior`, tau (G,) E[tau]."""
+    n_basis, d, k = data.basis.shape[0], data.actions.shape[1], w_mean.shape[1]
+    _, _, projection = _latent_scale(w_mean, w_cov, tau, data.group_of, data.sizes, z_scale)
     unused = (np.empty((n_basis, d)), np.empty(d), np.empty((d, k)), np.empty((n_basis, k)), np.empty((k, k)))
-    _pass_over_rows(actions, basis @ m_mean.T, step_weight, w_mean, z_mean, projection, unused)
+    _pass_over_rows(data.actions, data.basis @ m_mean.T, data.step_weight, w_mean, z_mean, projection, unused)
+
+
+@njit(cache=True)
+def elbo_converged(previous, elbo, tol):
+    """The VB stopping rule: the ELBO rose from ``previous`` by at most ``tol * max(1, |ELBO|)``;
+    never for a negative ``tol``."""
+    return tol >= 0.0 and elbo - previous <= tol * max(1.0, abs(elbo))
 
 
 class Data(NamedTuple):
@@ -516,6 +521,8 @@ def sweeps(data, prior, post, rotation, max_sweeps, tol, elbo_out):
     -------
     (sweeps run, whether the ELBO's rise fell to ``tol``)
     """
+    # one function, over 60 lines: the updates share its work arrays and must run in this order in
+    # every sweep, which numba compiles as one loop
     d = data.actions.shape[1]
     n_basis, p = data.basis.shape
     k = post.w_mean.shape[1]
@@ -559,7 +566,7 @@ def sweeps(data, prior, post, rotation, max_sweeps, tol, elbo_out):
         squared_residual = _update_tau(data, prior, post, work, outer, latent_gram)
         elbo = _elbo(data, prior, post, work, squared_residual, z_logdet, w_sq)
         elbo_out[sweep] = elbo
-        converged = tol >= 0.0 and sweep > 0 and elbo - elbo_out[sweep - 1] <= tol * max(1.0, abs(elbo))
+        converged = sweep > 0 and elbo_converged(elbo_out[sweep - 1], elbo, tol)
         if converged:
             break
     for m in range(g):  # q(M)'s covariances, needed by no update: only once, at the end

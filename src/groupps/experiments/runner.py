@@ -372,6 +372,35 @@ class SweepOptions:
     iteration_timeout: float | None = None
 
 
+def _executor(out: Path, options: SweepOptions, serial: bool) -> Callable[[RunSpec], RunResult | RunFailure]:
+    """What a backend calls with each spec: `_execute` into ``out`` as ``options`` say, reporting
+    each iteration to ``options.progress`` when the runs execute in this process (``serial``)."""
+    progress = options.progress
+    return partial(
+        _execute,
+        out=out,
+        checkpoint_every=options.checkpoint_every,
+        on_iteration=(lambda: progress(1)) if serial and progress else None,
+        iteration_timeout=options.iteration_timeout,
+        in_worker=not serial,
+    )
+
+
+def _checked_folders(specs: Sequence[RunSpec], out: Path) -> dict[str, RunFolder]:
+    """The run folders of ``specs`` in ``out`` by run name; ``ValueError`` for a folder that holds
+    another run, or this run made with other settings."""
+    folders = {spec.name: RunFolder.of(out, spec) for spec in specs}
+    for spec in specs:
+        stored = folders[spec.name].spec()
+        if stored is not None and stored != spec:
+            raise ValueError(
+                f"{folders[spec.name].path} holds a run with other settings ({stored}); "
+                "use another output folder"
+            )
+        _check_settings(folders[spec.name], spec)
+    return folders
+
+
 def run_sweep(
     specs: Sequence[RunSpec], out: Path, options: SweepOptions | None = None
 ) -> list[dict[str, Any]]:
@@ -391,15 +420,7 @@ def run_sweep(
     result_columns = check_sweep(specs)
     backend = options.backend or SerialBackend()
     out = Path(out)
-    folders = {spec.name: RunFolder.of(out, spec) for spec in specs}
-    for spec in specs:
-        stored = folders[spec.name].spec()
-        if stored is not None and stored != spec:
-            raise ValueError(
-                f"{folders[spec.name].path} holds a run with other settings ({stored}); "
-                "use another output folder"
-            )
-        _check_settings(folders[spec.name], spec)
+    folders = _checked_folders(specs, out)
     rows_of: dict[str, list[dict[str, Any]]] = {}
 
     def record(name: str, rows: list[dict[str, Any]]) -> None:
@@ -418,17 +439,9 @@ def run_sweep(
             if progress:
                 progress(spec.iterations)
     serial = isinstance(backend, SerialBackend)
-    execute = partial(
-        _execute,
-        out=out,
-        checkpoint_every=options.checkpoint_every,
-        on_iteration=(lambda: progress(1)) if serial and progress else None,
-        iteration_timeout=options.iteration_timeout,
-        in_worker=not serial,
-    )
     failures = []
     try:
-        for result in backend.map_unordered(execute, todo):
+        for result in backend.map_unordered(_executor(out, options, serial), todo):
             if isinstance(result, RunFailure):
                 failures.append(result)
                 continue

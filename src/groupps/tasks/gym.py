@@ -190,6 +190,16 @@ def _joint_names(env: Any, action_dim: int) -> tuple[str, ...]:
     )
 
 
+def _limb_groupings(env_id: str, joint_names: tuple[str, ...]) -> dict[str, Grouping]:
+    """``one``, and the body's named limb groupings (`LIMB_GROUPS`) where they cover its joints."""
+    groupings = {"one": Grouping.from_lists([list(range(len(joint_names)))], "one")}
+    index = {name: d for d, name in enumerate(joint_names)}
+    for label, groups in LIMB_GROUPS.get(env_id.split("-")[0], {}).items():
+        if set(joint_names) == {name for group in groups for name in group}:
+            groupings[label] = Grouping.from_lists([[index[n] for n in g] for g in groups], label)
+    return groupings
+
+
 class GymTask(Task):
     """A gymnasium environment as an episodic task (see the module's documentation).
 
@@ -261,25 +271,10 @@ class GymTask(Task):
         self.low, self.high = space.low.astype(np.float64), space.high.astype(np.float64)
         self.action_dim = space.shape[0]
         self.joint_names = _joint_names(self.env, self.action_dim)
-        self.groupings = {"one": Grouping.from_lists([list(range(self.action_dim))], "one")}
-        for label, groups in LIMB_GROUPS.get(env_id.split("-")[0], {}).items():
-            if set(self.joint_names) == {name for group in groups for name in group}:
-                index = {name: d for d, name in enumerate(self.joint_names)}
-                self.groupings[label] = Grouping.from_lists([[index[n] for n in g] for g in groups], label)
+        self.groupings = _limb_groupings(env_id, self.joint_names)
         self.statistics: ObservationStatistics | None = None
         if self.state_features:
-            observations = self.env.observation_space
-            if not isinstance(observations, gymnasium.spaces.Box) or len(observations.shape) != 1:
-                raise ValueError(
-                    f"{env_id} has observation space {observations}; state features need a 1-D Box"
-                )
-            bound = np.abs(observations.high.astype(np.float64))
-            self.obs_scale = np.where(np.isfinite(bound) & (bound > 0), bound, 1.0)
-            if normalise is None:
-                normalise = not bool(np.all(np.isfinite(bound)))
-            if normalise:
-                self.statistics = ObservationStatistics(bound.size)
-            n = self.obs_scale.size + 1
+            n = self._set_up_observations(normalise) + 1  # the observation and a bias
         elif normalise:
             raise ValueError("normalise applies to state features only (features='state')")
         else:
@@ -289,6 +284,24 @@ class GymTask(Task):
             self.horizon, np.linspace(1, self.horizon, n), self.horizon / n
         )
         self.rng = np.random.default_rng(seed)
+
+    def _set_up_observations(self, normalise: bool | None) -> int:
+        """The scale of the observations, and their running statistics when normalised (by default
+        where the observation space is unbounded); returns the observation's size."""
+        import gymnasium
+
+        observations = self.env.observation_space
+        if not isinstance(observations, gymnasium.spaces.Box) or len(observations.shape) != 1:
+            raise ValueError(
+                f"{self.env_id} has observation space {observations}; state features need a 1-D Box"
+            )
+        bound = np.abs(observations.high.astype(np.float64))
+        self.obs_scale = np.where(np.isfinite(bound) & (bound > 0), bound, 1.0)
+        if normalise is None:
+            normalise = not bool(np.all(np.isfinite(bound)))
+        if normalise:
+            self.statistics = ObservationStatistics(bound.size)
+        return int(bound.size)
 
     def _feature_map(self) -> _FeatureMap:
         """What the controllers of the next batch act on (the statistics frozen as they are)."""
