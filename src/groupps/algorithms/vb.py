@@ -92,6 +92,17 @@ class Priors:
             raise ValueError(f"ard_rank must be None or an integer >= 1, got {self.ard_rank}")
 
 
+def _finite_3d(values: ArrayLike, name: str, shape: str) -> Array:
+    """``values`` as a float array of three dimensions (``shape`` names them), all finite;
+    ``ValueError`` naming ``name`` otherwise."""
+    array = np.asarray(values, dtype=np.float64)
+    if array.ndim != 3:
+        raise ValueError(f"{name} must have shape {shape}, got {array.shape}")
+    if not np.all(np.isfinite(array)):
+        raise ValueError(f"{name} contain non-finite values")
+    return array
+
+
 def _checked_controllers(
     controllers: ArrayLike,
     features: ArrayLike,
@@ -100,12 +111,8 @@ def _checked_controllers(
 ) -> tuple[Array, Array, Grouping, Array]:
     """The arguments of `GFAData.from_controllers`, checked: controllers (N, D, p) finite, features
     (T, p) or (N, T, p), the grouping of the D dimensions and the weights (N,)."""
-    k = np.asarray(controllers, dtype=np.float64)
-    if k.ndim != 3:
-        raise ValueError(f"controllers must have shape (N, D, p), got {k.shape}")
+    k = _finite_3d(controllers, "controllers", "(N, D, p)")
     n, d, p = k.shape
-    if not np.all(np.isfinite(k)):
-        raise ValueError("controllers contain non-finite values")
     phi = check_features(features, p, n)
     grouping = as_grouping(groups)
     grouping.check_action_dim(d)
@@ -205,12 +212,8 @@ class GFAData:
         groups
             a [`Grouping`][groupps.grouping.Grouping] or lists of action indices
         """
-        a = np.asarray(actions, dtype=np.float64)
-        if a.ndim != 3:
-            raise ValueError(f"actions must have shape (N, T, D), got {a.shape}")
+        a = _finite_3d(actions, "actions", "(N, T, D)")
         n, t, d = a.shape
-        if not np.all(np.isfinite(a)):
-            raise ValueError("actions contain non-finite values")
         grouping = as_grouping(groups)
         grouping.check_action_dim(d)
         phi = np.asarray(features)
