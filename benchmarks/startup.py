@@ -2,10 +2,11 @@
 
     python benchmarks/startup.py
 
-Times ``groupps --help`` and ``groupps --version`` (the median of 7 runs each, in fresh processes)
-beside ``python -c pass`` and ``python -c "import numpy"``, the floor any command pays, and writes
-``benchmarks/results/startup.json``. Heavy dependencies (numba, scipy, pycma, matplotlib, MuJoCo,
-Ray) are imported where they are used, so none of them should show here: the target is under 0.5 s.
+Times ``groupps --help``, ``groupps --version`` and ``groupps run --help`` (the median of 7 runs
+each, in fresh processes) beside ``python -c pass`` and ``python -c "import numpy"``, and writes
+``benchmarks/results/startup.json``. The list of commands imports no command's work, not even NumPy:
+the target is under 0.5 s. A command's own help imports its work (NumPy and the registries), but
+no heavy dependency (numba, scipy, pycma, matplotlib, MuJoCo, Ray).
 """
 
 from __future__ import annotations
@@ -23,6 +24,7 @@ COMMANDS = {
     "python -c 'import numpy'": [sys.executable, "-c", "import numpy"],
     "groupps --help": [sys.executable, "-m", "groupps.cli", "--help"],
     "groupps --version": [sys.executable, "-m", "groupps.cli", "--version"],
+    "groupps run --help": [sys.executable, "-m", "groupps.cli", "run", "--help"],
 }
 REPEATS = 7
 

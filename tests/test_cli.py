@@ -225,7 +225,7 @@ def test_help_shows_the_task_forms_and_the_defaults(capsys):
 
 def test_the_profile_help_names_every_profile_of_every_algorithm():
     from groupps.algorithms import ALGORITHMS, algorithm_module
-    from groupps.cli import PROFILE_HELP
+    from groupps.commands import PROFILE_HELP
 
     for algorithm in ALGORITHMS:
         extra = [name for name in algorithm_module(algorithm).PROFILES if name not in ("default", "paper")]

@@ -13,6 +13,16 @@ def test_the_command_line_and_the_package_import_no_heavy_dependency():
     assert out.stdout.strip() == "[]"
 
 
+def test_the_list_of_commands_imports_not_even_numpy():
+    probe = (
+        "import sys, groupps.cli\n"
+        "try:\n    groupps.cli.main(['--help'])\nexcept SystemExit:\n    pass\n"
+        f"print(sorted(set({(*HEAVY, 'numpy')!r}) & set(sys.modules)))"
+    )
+    out = subprocess.run([sys.executable, "-c", probe], check=True, capture_output=True, text=True)
+    assert out.stdout.strip().splitlines()[-1] == "[]"
+
+
 def test_the_public_names_still_import():
     probe = "from groupps import GrouPS, fit_group_factor_analysis, make_task; print(GrouPS.__name__)"
     out = subprocess.run([sys.executable, "-c", probe], check=True, capture_output=True, text=True)

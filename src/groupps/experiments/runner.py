@@ -31,6 +31,7 @@ from groupps.experiments import stopping, store
 from groupps.experiments.backends import RETRIES, Backend, SerialBackend, one_blas_thread
 from groupps.experiments.run_folder import RunFolder, load_run
 from groupps.experiments.spec import BASE_COLUMNS, NO_GROUPING, RunSpec, columns, run_name
+from groupps.experiments.stopping import FailedRuns, RunFailure
 from groupps.state import StateReader, generator_state
 from groupps.tasks import Task
 
@@ -40,6 +41,7 @@ __all__ = [  # the names of a run's spec and folder are here too, where sweeps a
     "BASE_COLUMNS",
     "NO_GROUPING",
     "FailedRuns",
+    "RunFailure",
     "RunFolder",
     "RunResult",
     "RunSpec",
@@ -246,23 +248,6 @@ def _checked_rows(state: StateReader, names: tuple[str, ...], iterations: int) -
         if row["iteration"] != i or not all(isinstance(v, int | float | str) for v in row.values()):
             raise state.error(f"rows[{i}]", "must be row number i of numbers and strings")
     return rows
-
-
-@dataclass(frozen=True)
-class RunFailure:
-    """A run of a sweep given up, and why."""
-
-    spec: RunSpec
-    reason: str
-
-
-class FailedRuns(Exception):
-    """Runs of a sweep given up (the others finished and were written)."""
-
-    def __init__(self, failures: Sequence[RunFailure]) -> None:
-        self.failures = list(failures)
-        lines = "; ".join(f"{f.spec.name}: {f.reason}" for f in failures)
-        super().__init__(f"{len(failures)} run(s) failed, the others finished: {lines}")
 
 
 def _execute(

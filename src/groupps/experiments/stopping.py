@@ -22,11 +22,15 @@ import faulthandler
 import multiprocessing
 import os
 import signal
-from collections.abc import Iterator
+from collections.abc import Iterator, Sequence
 from contextlib import contextmanager
+from dataclasses import dataclass
 from multiprocessing.synchronize import Event
 from types import FrameType
-from typing import IO, Any
+from typing import IO, TYPE_CHECKING, Any
+
+if TYPE_CHECKING:  # a run's spec, for the failures' types only (runner imports this module)
+    from groupps.experiments.spec import RunSpec
 
 SIGNALS = (signal.SIGINT, signal.SIGTERM)
 
@@ -182,3 +186,20 @@ def iteration_deadline(seconds: float | None, what: str, hang_log: IO[str] | Non
         if hang_log is not None:
             faulthandler.cancel_dump_traceback_later()
         signal.signal(signal.SIGALRM, previous)
+
+
+@dataclass(frozen=True)
+class RunFailure:
+    """A run of a sweep given up (after its iteration time-out, `IterationTimeout`), and why."""
+
+    spec: RunSpec
+    reason: str
+
+
+class FailedRuns(Exception):
+    """Runs of a sweep given up (the others finished and were written)."""
+
+    def __init__(self, failures: Sequence[RunFailure]) -> None:
+        self.failures = list(failures)
+        lines = "; ".join(f"{f.spec.name}: {f.reason}" for f in failures)
+        super().__init__(f"{len(failures)} run(s) failed, the others finished: {lines}")
