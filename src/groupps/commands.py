@@ -20,18 +20,13 @@ from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, T
 from rich.table import Table
 
 from groupps.algorithms import ALGORITHMS, uses_groups
-from groupps.experiments import store
 from groupps.experiments.backends import BACKENDS, RETRIES, Backend, make_backend
 from groupps.experiments.catalogue import algorithm_catalogue, task_catalogue
 from groupps.experiments.factors import (
     DEFAULT_THRESHOLD,
-    activity_table,
-    effective_latent_dim,
-    group_coupling,
-    group_members,
-    shared_fraction,
 )
-from groupps.experiments.figures import BANDS, save_figure, sweep_figure, synergy_figure, write_figure
+from groupps.experiments.figures import BANDS, sweep_figure, write_figure
+from groupps.experiments.inspection import inspect_run
 from groupps.experiments.locomotion import ARS_TABLE_1, DEFAULT_ENVIRONMENTS
 from groupps.experiments.profiles import profile_for
 from groupps.experiments.reproduce import DEFAULT_ITERATIONS, DEFAULT_SEEDS
@@ -383,43 +378,13 @@ def _reproduce(args: argparse.Namespace, console: Console) -> None:
 
 
 def _inspect(args: argparse.Namespace, console: Console) -> None:
-    spec, policy = load_run(args.run)
-    names = [str(n) for n in policy["joint_names"]]
-    fig = synergy_figure(policy["W"], policy["group_of"], names, title=f"W of {spec.name}")
-    written = save_figure(fig, args.run / "synergies")
-    if "alpha" not in policy:
-        console.print(f"{spec.algorithm} has no ARD precisions (alpha): only the figure of W is drawn")
-    else:
-        rows = activity_table(policy["alpha"], policy["group_of"], names, args.threshold)
-        store.write_csv(args.run / "factor_activity.csv", rows, list(rows[0]))
-        written.append(args.run / "factor_activity.csv")
-        table = Table(title=f"factor activity of {spec.name} (threshold {args.threshold})")
-        for column in rows[0]:
-            table.add_column(column)
-        for row in rows:
-            table.add_row(*(f"{v:.3g}" if isinstance(v, float) else str(v) for v in row.values()))
-        console.print(table)
-        members = group_members(policy["group_of"], names)
-        console.print("groups: " + "; ".join(f"{g} = {joints}" for g, joints in members.items()))
-        dim = effective_latent_dim(policy["alpha"], args.threshold)
-        console.print(f"effective latent dimension: {dim} of {policy['W'].shape[1]}")
-        coupling = group_coupling(policy["W"], policy["group_of"], policy["alpha"], args.threshold)
-        shared = shared_fraction(policy["W"], policy["group_of"], policy["alpha"], args.threshold)
-        table = Table(title="coupling: share of each group's latent variance from factors active in")
-        table.add_column("group")
-        table.add_column("any other group")
-        for label in members:
-            table.add_column(label)
-        coupling_rows = [
-            {"group": label, "any other group": shared[m], **dict(zip(members, coupling[m], strict=True))}
-            for m, label in enumerate(members)
-        ]
-        for row in coupling_rows:
-            table.add_row(*(f"{v:.2f}" if isinstance(v, float) else str(v) for v in row.values()))
-        console.print(table)
-        store.write_csv(args.run / "coupling.csv", coupling_rows, list(coupling_rows[0]))
-        written.append(args.run / "coupling.csv")
-    console.print("wrote " + ", ".join(str(p) for p in written))
+    found = inspect_run(args.run, args.threshold)
+    for part in found.report:
+        if isinstance(part, ResultTable):
+            _print_table(console, part)
+        else:
+            console.print(part)
+    console.print("wrote " + ", ".join(str(p) for p in found.written))
 
 
 def _animate(args: argparse.Namespace, console: Console) -> None:
