@@ -10,12 +10,21 @@ theme:
 extra_css:
   - stylesheets/extra.css
 nav:
-  - Getting started: index.md
-  - Your own robot: your-own-robot.md
-  - See and compare your sweeps: seeing-sweeps.md
-  - Write your own optimiser: write-your-own-optimiser.md
-  - Write your own task: write-your-own-task.md
-  - The model: model.md
+  - Tutorial:
+      - Getting started: index.md
+      - Your own robot: your-own-robot.md
+  - How-to guides:
+      - See and compare your sweeps: seeing-sweeps.md
+      - Write your own optimiser: write-your-own-optimiser.md
+      - Write your own task: write-your-own-task.md
+      - Gymnasium environments: gymnasium.md
+      - Scale out and resume: scaling-out.md
+  - Reference:
+      - The model and its updates: model.md
+      - API reference: api.md
+      - Trust: trust.md
+      - Speed: speed.md
+      - Architecture: architecture.md
   - Studies:
       - Fig. 4 and the defaults: fig4.md
       - Do the groups matter?: groups.md
@@ -26,12 +35,6 @@ nav:
       - State features: state-features.md
       - The leg lift: leglift.md
       - Locomotion against ARS: locomotion.md
-  - Gymnasium environments: gymnasium.md
-  - Scaling out: scaling-out.md
-  - Trust: trust.md
-  - Speed: speed.md
-  - Architecture: architecture.md
-  - API reference: api.md
 markdown_extensions:
   - tables
   - admonition
