@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 from scipy.optimize import minimize
 
-from groupps.algorithms import vb, vb_kernel
+from groupps.algorithms import vb, vb_kernel, vb_model
 from groupps.features import gaussian_time_features
 
 from .vb_problems import GROUPINGS, make_problem
@@ -240,7 +240,7 @@ def _bound_arguments(post, data, priors):
     return (
         vb.latent_gram(post, data),
         data.weighted_steps,
-        vb._expected_wtw(post, data),
+        vb_model._expected_wtw(post, data),
         data.grouping.sizes.astype(np.float64),
         priors.a_alpha,
         priors.b_alpha,
@@ -477,7 +477,7 @@ def test_rotation_bound_with_fixed_alpha_is_the_elbo_change():
     args = (
         vb.latent_gram(post, data),
         data.weighted_steps,
-        vb._expected_wtw(post, data),
+        vb_model._expected_wtw(post, data),
         data.grouping.sizes.astype(float),
         priors.a_alpha,
         priors.b_alpha,
