@@ -224,12 +224,12 @@ def test_help_shows_the_task_forms_and_the_defaults(capsys):
 
 
 def test_the_profile_help_names_every_profile_of_every_algorithm():
-    from groupps.algorithms import ALGORITHMS, algorithm_module
+    from groupps.algorithms import ALGORITHMS
     from groupps.commands import PROFILE_HELP
 
-    for algorithm in ALGORITHMS:
-        extra = [name for name in algorithm_module(algorithm).PROFILES if name not in ("default", "paper")]
-        assert all(name in PROFILE_HELP for name in extra) and (not extra or algorithm in PROFILE_HELP)
+    for name, entry in ALGORITHMS.items():
+        extra = [profile for profile in entry.profiles if profile not in ("default", "paper")]
+        assert all(profile in PROFILE_HELP for profile in extra) and (not extra or name in PROFILE_HELP)
 
 
 def test_inspect_and_animate_a_tiny_run(tmp_path, capsys):

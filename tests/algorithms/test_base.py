@@ -147,9 +147,9 @@ def test_tell_uses_or_refuses_whatever_it_is_given(name, told):
 
 
 def test_the_exploration_scale_multiplies_the_starting_variance_and_must_be_positive():
-    from groupps.algorithms import algorithm_module
+    from groupps.algorithms import algorithm
 
-    config = algorithm_module("power").PROFILES["default"]
+    config = algorithm("power").profiles["default"]
     assert config.scaled_exploration(0.5).variance == 0.5 * config.variance
     for scale in (0.0, -1.0, float("nan")):
         with pytest.raises(ValueError, match="the exploration scale must be finite and > 0"):

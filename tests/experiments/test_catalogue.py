@@ -39,5 +39,5 @@ def test_every_algorithms_profiles_are_its_settings_and_json_ready():
     assert [e["name"] for e in entries] == list(ALGORITHMS)
     groups = next(e for e in entries if e["name"] == "groups")
     assert groups["uses_groups"] and groups["profiles"]["paper"]["a_tau"] == 1000.0
-    assert groups["profiles"]["default"] == ALGORITHMS["groups"].PROFILES["default"].settings()
+    assert groups["profiles"]["default"] == ALGORITHMS["groups"].profiles["default"].settings()
     json.dumps(entries)

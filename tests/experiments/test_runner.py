@@ -11,7 +11,7 @@ from functools import partial
 import numpy as np
 import pytest
 
-from groupps.algorithms import ALGORITHMS, algorithm_module, uses_groups
+from groupps.algorithms import ALGORITHMS, uses_groups
 from groupps.cli import main
 from groupps.experiments.runner import NO_GROUPING, RunSpec, run
 from groupps.tasks import TASKS, SynergyTask
@@ -196,7 +196,7 @@ def test_a_sweep_checked_twice_builds_each_spec_once(monkeypatch):
 @pytest.mark.parametrize("algorithm", sorted(ALGORITHMS))
 def test_a_run_scales_every_methods_starting_exploration_by_the_tasks_scale(algorithm):
     grouping = "one" if uses_groups(algorithm) else NO_GROUPING
-    profile = algorithm_module(algorithm).PROFILES["default"]
+    profile = ALGORITHMS[algorithm].profiles["default"]
     setting = profile.exploration_setting
     assert setting in profile.settings()
     for task_name in ("bimanual", "bimanual-25"):

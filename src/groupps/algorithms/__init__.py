@@ -3,13 +3,13 @@
 from __future__ import annotations
 
 import importlib
-from collections.abc import Iterator, Mapping
-from functools import cache
+from collections.abc import Mapping
+from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from groupps.algorithms.base import Optimizer, lookup_profile
+from groupps.algorithms.base import Config, Optimizer, lookup_profile
 from groupps.grouping import Grouping
 from groupps.names import unknown_name
 
@@ -21,64 +21,80 @@ if TYPE_CHECKING:
     from groupps.algorithms.pepper import PePPEr
     from groupps.algorithms.power import PoWER
 
-_ENTRIES: dict[str, tuple[str, str | None]] = {
-    "groups": ("groups", None),
-    "pepper": ("pepper", None),
-    "power": ("power", None),
-    "enac": ("enac", None),
-    "cmaes": ("cmaes", None),
-    "sepcma": ("cmaes", "sep"),
-    "vkdcma": ("cmaes", "vkd"),
-    "ars": ("ars", None),
+@dataclass(frozen=True)
+class AlgorithmEntry:
+    """One method of the registry: where its class and profiles are, and what it takes. Its module is
+    imported when first asked for (GrouPS's imports numba and scipy, which the command line's
+    start-up should not pay for).
+
+    Attributes
+    ----------
+    module
+        its module in ``groupps.algorithms``, which holds the class and its ``PROFILES``
+    class_name
+        its `Optimizer` subclass
+    uses_groups
+        whether it takes a grouping of the action dimensions
+    reuses_samples
+        whether it can be told earlier iterations' samples with its new ones
+    takes_cma_options
+        whether it takes pycma options (the CMA-ES family)
+    variant
+        the CMA-ES variant, whose profiles are the module's ``VARIANT_PROFILES[variant]``
+    """
+
+    module: str
+    class_name: str
+    uses_groups: bool = False
+    reuses_samples: bool = True
+    takes_cma_options: bool = False
+    variant: str | None = None
+
+    @property
+    def optimizer(self) -> type[Optimizer]:
+        """The method's class."""
+        cls: type[Optimizer] = getattr(_module(self.module), self.class_name)
+        return cls
+
+    @property
+    def profiles(self) -> Mapping[str, Config]:
+        """The method's settings by profile name."""
+        module = _module(self.module)
+        found: Mapping[str, Config] = (
+            module.PROFILES if self.variant is None else module.VARIANT_PROFILES[self.variant]
+        )
+        return found
+
+
+def _module(name: str) -> Any:
+    return importlib.import_module(f"groupps.algorithms.{name}")
+
+
+def _cma(variant: str) -> AlgorithmEntry:
+    # pycma must be told exactly the population it asked for: no reused samples
+    return AlgorithmEntry("cmaes", "CMAES", reuses_samples=False, takes_cma_options=True, variant=variant)
+
+
+ALGORITHMS: dict[str, AlgorithmEntry] = {
+    "groups": AlgorithmEntry("groups", "GrouPS", uses_groups=True),
+    "pepper": AlgorithmEntry("pepper", "PePPEr"),  # one group by construction
+    "power": AlgorithmEntry("power", "PoWER"),
+    "enac": AlgorithmEntry("enac", "ENAC"),
+    "cmaes": _cma("full"),
+    "sepcma": _cma("sep"),
+    "vkdcma": _cma("vkd"),
+    "ars": AlgorithmEntry("ars", "ARS", reuses_samples=False),
 }
-"""Registry name -> (module of ``groupps.algorithms``, CMA-ES variant or None)."""
+"""The registry: name -> entry, one per method."""
 
-
-@cache
-def _entry(name: str) -> Any:
-    module_name, variant = _ENTRIES[name]
-    module = importlib.import_module(f"groupps.algorithms.{module_name}")
-    return module if variant is None else module.registry_entry(variant)
-
-
-class _Registry(Mapping[str, Any]):
-    """The registry: its names cost nothing, a module is imported when first looked up (GrouPS's
-    imports numba and scipy, which the command line's start-up should not pay for)."""
-
-    def __getitem__(self, name: str) -> Any:
-        if name not in _ENTRIES:
-            raise KeyError(name)
-        return _entry(name)
-
-    def __iter__(self) -> Iterator[str]:
-        return iter(_ENTRIES)
-
-    def __len__(self) -> int:
-        return len(_ENTRIES)
-
-
-ALGORITHMS: Mapping[str, Any] = _Registry()
-"""Registry name -> module (or namespace) with ``OPTIMIZER`` (the class), ``PROFILES`` (name ->
-an instance of the class's ``Config``) and ``USES_GROUPS``; optional flags ``REUSES_SAMPLES``
-(default True) and ``TAKES_CMA_OPTIONS`` (default False: pycma options apply to the CMA-ES family)."""
-
-_CLASSES = {
-    "GrouPS": "groups",
-    "PePPEr": "pepper",
-    "PoWER": "power",
-    "ENAC": "enac",
-    "CMAES": "cmaes",
-    "ARS": "ars",
-}
-"""Optimiser class -> its module, imported when the class is first looked up."""
+_CLASSES = {entry.class_name: entry for entry in ALGORITHMS.values()}
 
 
 def optimizer_class(name: str) -> type[Optimizer]:
-    """The optimiser class called ``name`` (one of `_CLASSES`); ``ValueError`` otherwise."""
+    """The optimiser class called ``name`` (``GrouPS``, ``CMAES``, ...); ``ValueError`` otherwise."""
     if name not in _CLASSES:
         raise unknown_name("optimiser class", name, _CLASSES)
-    cls: type[Optimizer] = getattr(importlib.import_module(f"groupps.algorithms.{_CLASSES[name]}"), name)
-    return cls
+    return _CLASSES[name].optimizer
 
 
 def __getattr__(name: str) -> Any:
@@ -87,8 +103,8 @@ def __getattr__(name: str) -> Any:
     raise AttributeError(f"module 'groupps.algorithms' has no attribute {name!r}")
 
 
-def algorithm_module(name: str) -> Any:
-    """The registry module of ``name``; ``ValueError`` listing the known names otherwise."""
+def algorithm(name: str) -> AlgorithmEntry:
+    """The registry's entry ``name``; ``ValueError`` listing the known names otherwise."""
     try:
         return ALGORITHMS[name]
     except KeyError:
@@ -97,22 +113,22 @@ def algorithm_module(name: str) -> Any:
 
 def uses_groups(name: str) -> bool:
     """Whether the algorithm ``name`` takes a grouping of the action dimensions."""
-    return bool(algorithm_module(name).USES_GROUPS)
+    return algorithm(name).uses_groups
 
 
 def reuses_samples(name: str) -> bool:
     """Whether the algorithm ``name`` can be told earlier iterations' samples with its new ones."""
-    return bool(getattr(algorithm_module(name), "REUSES_SAMPLES", True))
+    return algorithm(name).reuses_samples
 
 
 def takes_cma_options(name: str) -> bool:
     """Whether the algorithm ``name`` is of the CMA-ES family and takes pycma options."""
-    return bool(getattr(algorithm_module(name), "TAKES_CMA_OPTIONS", False))
+    return algorithm(name).takes_cma_options
 
 
 def settings_of(name: str) -> tuple[str, ...]:
     """The names of the settings the algorithm ``name`` takes (the fields of its ``Config``)."""
-    return tuple(algorithm_module(name).PROFILES["default"].settings())
+    return tuple(algorithm(name).profiles["default"].settings())
 
 
 def make_optimizer(
@@ -132,9 +148,9 @@ def make_optimizer(
 
     ``ValueError`` names an unknown algorithm, profile or setting.
     """
-    module = algorithm_module(name)
-    config = lookup_profile(module.PROFILES, profile).scaled_exploration(exploration_scale)
-    optimizer: Optimizer = module.OPTIMIZER(features, grouping, config, seed=seed, **settings)
+    entry = algorithm(name)
+    config = lookup_profile(entry.profiles, profile).scaled_exploration(exploration_scale)
+    optimizer: Optimizer = entry.optimizer(features, grouping, config, seed=seed, **settings)
     return optimizer
 
 
@@ -143,11 +159,12 @@ __all__ = [
     "ARS",
     "CMAES",
     "ENAC",
+    "AlgorithmEntry",
     "GrouPS",
     "Optimizer",
     "PePPEr",
     "PoWER",
-    "algorithm_module",
+    "algorithm",
     "make_optimizer",
     "optimizer_class",
     "reuses_samples",

@@ -36,8 +36,6 @@ from groupps.grouping import Grouping
 
 Array = NDArray[np.float64]
 
-USES_GROUPS = False
-REUSES_SAMPLES = False
 """An update needs the two rollouts of each of this iteration's directions."""
 
 
@@ -178,6 +176,4 @@ class ARS(MeanSearch):
         """The current parameters: M (D, p)."""
         return {"M": self.mean}
 
-
-OPTIMIZER = ARS
 """The registry's class (see [`groupps.algorithms.make_optimizer`][groupps.algorithms.make_optimizer])."""

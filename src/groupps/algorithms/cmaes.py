@@ -15,7 +15,6 @@ from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
-from types import SimpleNamespace
 from typing import Any
 
 import numpy as np
@@ -29,9 +28,6 @@ from groupps.state import StateReader, generator_state
 
 Array = NDArray[np.float64]
 
-USES_GROUPS = False
-REUSES_SAMPLES = False  # pycma must be told exactly the population it asked for
-TAKES_CMA_OPTIONS = True
 
 VARIANTS = ("full", "sep", "vkd")
 
@@ -284,18 +280,3 @@ class CMAES(Optimizer):
         if self.variant == "vkd":
             policy |= {"D": np.asarray(self.es.sm.D, dtype=np.float64), "V": np.asarray(self.es.sm.V)}
         return policy
-
-
-def registry_entry(variant: str) -> SimpleNamespace:
-    """What the algorithm registry needs of a variant: its class, profiles and flags."""
-    return SimpleNamespace(
-        OPTIMIZER=CMAES,
-        PROFILES=VARIANT_PROFILES[variant],
-        USES_GROUPS=USES_GROUPS,
-        REUSES_SAMPLES=REUSES_SAMPLES,
-        TAKES_CMA_OPTIONS=TAKES_CMA_OPTIONS,
-    )
-
-
-OPTIMIZER = CMAES
-"""The registry's class (see [`groupps.algorithms.make_optimizer`][groupps.algorithms.make_optimizer])."""

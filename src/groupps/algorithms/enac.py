@@ -17,7 +17,6 @@ from groupps.weighting import KEEP, best_rollouts, check_keep
 
 Array = NDArray[np.float64]
 
-USES_GROUPS = False
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -135,6 +134,4 @@ class ENAC(IsotropicSearch):
         step = natural_gradient(self._mean, k, r, self.variance)
         self._mean = self._mean + self.learning_rate * step
 
-
-OPTIMIZER = ENAC
 """The registry's class (see [`groupps.algorithms.make_optimizer`][groupps.algorithms.make_optimizer])."""

@@ -18,7 +18,6 @@ from groupps.grouping import Grouping
 
 Array = NDArray[np.float64]
 
-USES_GROUPS = True
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -211,6 +210,4 @@ class GrouPS(LatentSearch):
         """The latent search's parameters (M, W, tau, group_of, features) and alpha (G, K)."""
         return {**super().policy(), "alpha": self.alpha.copy()}
 
-
-OPTIMIZER = GrouPS
 """The registry's class (see [`groupps.algorithms.make_optimizer`][groupps.algorithms.make_optimizer])."""

@@ -16,7 +16,6 @@ from groupps.grouping import Grouping, as_grouping
 
 Array = NDArray[np.float64]
 
-USES_GROUPS = False  # one group by construction
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -112,6 +111,4 @@ class PePPEr(LatentSearch):
             post = em_step(post, data, fit_mean)
         return post
 
-
-OPTIMIZER = PePPEr
 """The registry's class (see [`groupps.algorithms.make_optimizer`][groupps.algorithms.make_optimizer])."""

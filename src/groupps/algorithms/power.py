@@ -16,7 +16,6 @@ from groupps.weighting import KEEP, best_rollouts, check_keep
 
 Array = NDArray[np.float64]
 
-USES_GROUPS = False
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -105,6 +104,4 @@ class PoWER(IsotropicSearch):
         """The PoWER mean update from controllers (H, D, p) and returns (H,)."""
         self._mean = power_update(self._mean, k, r, self.keep)
 
-
-OPTIMIZER = PoWER
 """The registry's class (see [`groupps.algorithms.make_optimizer`][groupps.algorithms.make_optimizer])."""

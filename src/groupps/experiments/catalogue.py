@@ -45,7 +45,7 @@ def algorithm_catalogue() -> list[dict[str, Any]]:
         {
             "name": name,
             "uses_groups": uses_groups(name),
-            "profiles": {profile: config.settings() for profile, config in module.PROFILES.items()},
+            "profiles": {profile: config.settings() for profile, config in entry.profiles.items()},
         }
-        for name, module in ALGORITHMS.items()
+        for name, entry in ALGORITHMS.items()
     ]

@@ -25,7 +25,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from groupps import checkpoint
-from groupps.algorithms import Optimizer, algorithm_module
+from groupps.algorithms import Optimizer, algorithm
 from groupps.checks import check_integer
 from groupps.experiments import stopping, store
 from groupps.experiments.backends import RETRIES, Backend, SerialBackend, one_blas_thread
@@ -323,7 +323,7 @@ def _check_settings(folder: RunFolder, spec: RunSpec) -> None:
             "another output folder"
         )
     now = json.loads(_checked(spec).settings)
-    earlier = algorithm_module(spec.algorithm).OPTIMIZER.config_class.settings_of_earlier_files()
+    earlier = algorithm(spec.algorithm).optimizer.config_class.settings_of_earlier_files()
     expected = {**json.loads(_settings_text(earlier)), **stored}
     changed = sorted(key for key in {*expected, *now} if expected.get(key) != now.get(key))
     if changed:
