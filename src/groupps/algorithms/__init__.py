@@ -21,6 +21,7 @@ if TYPE_CHECKING:
     from groupps.algorithms.pepper import PePPEr
     from groupps.algorithms.power import PoWER
 
+
 @dataclass(frozen=True)
 class AlgorithmEntry:
     """One method of the registry: where its class and profiles are, and what it takes. Its module is

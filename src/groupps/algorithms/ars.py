@@ -175,5 +175,3 @@ class ARS(MeanSearch):
     def policy(self) -> dict[str, Array]:
         """The current parameters: M (D, p)."""
         return {"M": self.mean}
-
-"""The registry's class (see [`groupps.algorithms.make_optimizer`][groupps.algorithms.make_optimizer])."""

@@ -18,7 +18,6 @@ from groupps.weighting import KEEP, best_rollouts, check_keep
 Array = NDArray[np.float64]
 
 
-
 @dataclass(frozen=True, kw_only=True)
 class ENACConfig(IsotropicConfig):
     """eNAC's settings (defaults: see ``docs/fig4.md``).
@@ -133,5 +132,3 @@ class ENAC(IsotropicSearch):
             k, r = k[index], r[index]
         step = natural_gradient(self._mean, k, r, self.variance)
         self._mean = self._mean + self.learning_rate * step
-
-"""The registry's class (see [`groupps.algorithms.make_optimizer`][groupps.algorithms.make_optimizer])."""

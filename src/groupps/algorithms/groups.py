@@ -19,7 +19,6 @@ from groupps.grouping import Grouping
 Array = NDArray[np.float64]
 
 
-
 @dataclass(frozen=True, kw_only=True)
 class GrouPSConfig(LatentSearchConfig):
     """GrouPS's settings: the latent search's
@@ -209,5 +208,3 @@ class GrouPS(LatentSearch):
     def policy(self) -> dict[str, NDArray[Any]]:
         """The latent search's parameters (M, W, tau, group_of, features) and alpha (G, K)."""
         return {**super().policy(), "alpha": self.alpha.copy()}
-
-"""The registry's class (see [`groupps.algorithms.make_optimizer`][groupps.algorithms.make_optimizer])."""

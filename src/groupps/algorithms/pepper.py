@@ -17,7 +17,6 @@ from groupps.grouping import Grouping, as_grouping
 Array = NDArray[np.float64]
 
 
-
 @dataclass(frozen=True, kw_only=True)
 class PePPErConfig(LatentSearchConfig):
     """PePPEr's settings: the latent search's
@@ -110,5 +109,3 @@ class PePPEr(LatentSearch):
         for _ in range(self.inner_iterations):
             post = em_step(post, data, fit_mean)
         return post
-
-"""The registry's class (see [`groupps.algorithms.make_optimizer`][groupps.algorithms.make_optimizer])."""

@@ -17,7 +17,6 @@ from groupps.weighting import KEEP, best_rollouts, check_keep
 Array = NDArray[np.float64]
 
 
-
 @dataclass(frozen=True, kw_only=True)
 class PoWERConfig(IsotropicConfig):
     """PoWER's settings.
@@ -103,5 +102,3 @@ class PoWER(IsotropicSearch):
     def _update(self, k: Array, r: Array, features: ArrayLike | None) -> None:
         """The PoWER mean update from controllers (H, D, p) and returns (H,)."""
         self._mean = power_update(self._mean, k, r, self.keep)
-
-"""The registry's class (see [`groupps.algorithms.make_optimizer`][groupps.algorithms.make_optimizer])."""
