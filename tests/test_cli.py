@@ -154,6 +154,7 @@ def test_every_task_runs_every_algorithm_without_a_grouping(tmp_path, task, algo
     if task in NEEDS_MUJOCO and not HAS_MUJOCO:
         pytest.skip("needs the mujoco extra")
     tiny = ["--iterations", "1", "--seeds", "1", "--rollouts", "10", "--keep", "5", "--workers", "1"]
+    tiny.append("--no-plot")  # the figure is tested once, in test_results
     assert main(["run", "--task", task, "--algorithm", algorithm, *tiny, "--out", str(tmp_path)]) == 0
     rows = read_csv(tmp_path / "results.csv")
     expected = TASKS[task]().default_grouping if uses_groups(algorithm) else "none"

@@ -17,6 +17,7 @@ from groupps.experiments.runner import NO_GROUPING, RunSpec, run
 from groupps.tasks import TASKS, SynergyTask
 
 ARGS = ["--iterations", "60", "--rollouts", "10", "--keep", "5", "--seeds", "3", "--checkpoint-every", "5"]
+ARGS += ["--no-plot"]  # the figure is tested in test_results
 
 
 def command(out):

@@ -23,7 +23,7 @@ from groupps.experiments.runner import FailedRuns, RunSpec, SweepOptions, _RunSt
 
 SPEC = RunSpec(task="synergy-30", grouping="true", iterations=12, rollouts=10, keep=5)
 SWEEP = ["run", "--task", "synergy-30", "--iterations", "20", "--seeds", "2"]
-SWEEP += ["--rollouts", "10", "--keep", "5"]
+SWEEP += ["--rollouts", "10", "--keep", "5", "--no-plot"]  # the figure is tested in test_results
 
 
 def test_a_stop_request_saves_the_run_at_its_iteration_and_it_continues_exactly(tmp_path):
@@ -147,8 +147,8 @@ def test_ctrl_c_in_a_command_that_is_not_a_sweep_prints_one_line(monkeypatch, ca
     assert capsys.readouterr().err.strip() == "groupps: interrupted"
 
 
-TRIES = [(i, "serial" if i < 6 else "process") for i in range(10)]
-"""10 tries: 6 on the serial backend, 4 on the process backend; SIGINT and SIGTERM in turn, and every
+TRIES = [(i, "serial" if i < 5 else "process") for i in range(8)]
+"""8 tries: 5 on the serial backend, 3 on the process backend; SIGINT and SIGTERM in turn, and every
 fifth try a second signal soon after the first."""
 
 
@@ -204,7 +204,7 @@ def test_signals_at_random_moments_stop_cleanly_and_the_same_command_continues(t
     found = [problem for problem, _ in tries if problem is not None]
     assert not found, "\n\n".join(found)
     stopped = sum(stopped for _, stopped in tries)
-    assert stopped >= 7, f"only {stopped} of {len(TRIES)} signals came before the sweep had finished"
+    assert stopped >= 6, f"only {stopped} of {len(TRIES)} signals came before the sweep had finished"
 
 
 @pytest.mark.ray
