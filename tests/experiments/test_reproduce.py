@@ -47,6 +47,13 @@ def test_zero_seeds_is_an_error_not_the_default(tmp_path, capsys, name):
     assert not (tmp_path / "x").exists()
 
 
+@pytest.mark.parametrize("name", ["fig6", "valley"])
+def test_zero_iterations_is_an_error_not_the_default(tmp_path, capsys, name):
+    assert main(["reproduce", name, "--iterations", "0", "--out", str(tmp_path / "x")]) == 2
+    assert "iterations must be an integer >= 1, got 0" in capsys.readouterr().err
+    assert not (tmp_path / "x").exists()
+
+
 def test_unknown_experiment_writes_nothing(tmp_path, capsys):
     assert main(["reproduce", "fig9", "--out", str(tmp_path / "x")]) == 2
     err = " ".join(capsys.readouterr().err.split())

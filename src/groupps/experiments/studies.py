@@ -55,6 +55,11 @@ class Study:
     writes: str
 
 
+def _resolved(iterations: int | None) -> int:
+    """The iterations asked for, or the default when none were (a 0 stays 0, to be refused)."""
+    return DEFAULT_ITERATIONS if iterations is None else iterations
+
+
 def study(name: str, environments: Sequence[str] | None = None) -> Study:
     """The study called ``name`` (one of `NAMES`), ``environments`` choosing the locomotion study's;
     ``ValueError`` for an unknown name, or for environments given to another study."""
@@ -73,7 +78,7 @@ def _experiment(name: str) -> Study:
     exp = EXPERIMENTS[name]
 
     def runs(seeds: int, iterations: int | None, profile: str) -> list[RunSpec]:
-        found = specs(exp, seeds=seeds, iterations=iterations or DEFAULT_ITERATIONS, profile=profile)
+        found = specs(exp, seeds=seeds, iterations=_resolved(iterations), profile=profile)
         check_sweep(found)
         return found
 
@@ -82,7 +87,7 @@ def _experiment(name: str) -> Study:
             name,
             out,
             seeds=seeds,
-            iterations=iterations or DEFAULT_ITERATIONS,
+            iterations=_resolved(iterations),
             profile=profile,
             options=options,
         )
@@ -105,7 +110,7 @@ def _families(name: str) -> Study:
         return scaling.scaling(
             out,
             seeds=seeds,
-            iterations=iterations or DEFAULT_ITERATIONS,
+            iterations=_resolved(iterations),
             profile=profile,
             families=families,
             stem=name,
@@ -116,11 +121,9 @@ def _families(name: str) -> Study:
         name,
         DEFAULT_SEEDS,
         DEFAULT_ITERATIONS,
-        lambda seeds, iterations, profile: scaling.check(
-            seeds, iterations or DEFAULT_ITERATIONS, profile, families
-        ),
+        lambda seeds, iterations, profile: scaling.check(seeds, _resolved(iterations), profile, families),
         run,
-        lambda rows, iterations: scaling_table(rows, iterations or DEFAULT_ITERATIONS),
+        lambda rows, iterations: scaling_table(rows, _resolved(iterations)),
         f"summary.csv, {name}.png and {name}.pdf, and one folder per task",
     )
 
