@@ -38,6 +38,14 @@ def test_an_unknown_environment_is_refused_with_the_close_match():
         experiments(("Hoper-v5",))
 
 
+def test_zero_iterations_is_an_error_not_each_environments_budget(tmp_path, capsys):
+    argv = ["reproduce", "locomotion", "--environments", "Hopper-v5", "--iterations", "0"]
+    assert main([*argv, "--out", str(tmp_path / "x")]) == 2
+    assert "iterations must be an integer >= 1, got 0" in capsys.readouterr().err
+    assert not (tmp_path / "x").exists()
+    assert locomotion.budget("Hopper-v5", None) == ARS_TABLE_1["Hopper-v5"].iterations
+
+
 def test_environments_is_refused_for_other_experiments(capsys):
     assert main(["reproduce", "fig4", "--environments", "Hopper-v5", "--out", "unused"]) == 2
     assert "--environments applies to reproduce locomotion only" in capsys.readouterr().err

@@ -135,14 +135,18 @@ def experiments(environments: Sequence[str] = DEFAULT_ENVIRONMENTS) -> list[tupl
     return found
 
 
+def budget(env_id: str, iterations: int | None) -> int:
+    """The iterations asked for, or the environment's budget (`ARS_TABLE_1`) when none were (a 0
+    stays 0, to be refused)."""
+    return ARS_TABLE_1[env_id].iterations if iterations is None else iterations
+
+
 def sweeps(
     seeds: int, iterations: int | None, profile: str, environments: Sequence[str] = DEFAULT_ENVIRONMENTS
 ) -> dict[str, list[RunSpec]]:
     """Environment -> the runs of its sweep (unchecked); ``iterations`` None: its budget."""
     return {
-        env_id: specs(
-            exp, seeds=seeds, iterations=iterations or ARS_TABLE_1[env_id].iterations, profile=profile
-        )
+        env_id: specs(exp, seeds=seeds, iterations=budget(env_id, iterations), profile=profile)
         for env_id, exp in experiments(environments)
     }
 
@@ -227,7 +231,7 @@ def locomotion(
             out / env_id,
             env_id,
             seeds=seeds,
-            iterations=iterations or ARS_TABLE_1[env_id].iterations,
+            iterations=budget(env_id, iterations),
             profile=profile,
             options=options,
         )
