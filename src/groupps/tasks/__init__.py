@@ -53,6 +53,9 @@ TASK_FORMS: dict[str, str] = {
     "on features of the state (the running-normalised or scaled observation, and a bias)",
 }
 """Task names that follow a pattern instead of being listed one by one."""
+BIMANUAL_FORM = re.compile(r"bimanual-(\d+)")
+GYM_FORM = re.compile(r"gym(-state)?:(.+)")
+"""The patterns of `TASK_FORMS`' names, which `make_task` reads and `register_task` keeps free."""
 
 
 def register_task(name: str, factory: Callable[..., Task]) -> None:
@@ -63,7 +66,7 @@ def register_task(name: str, factory: Callable[..., Task]) -> None:
     for a name already taken, one of the `TASK_FORMS`, or one that is not a plain name."""
     if not re.fullmatch(r"[A-Za-z0-9][A-Za-z0-9_.-]*", name):
         raise ValueError(f"a task name is letters, digits, '_', '.' and '-', got {name!r}")
-    if name in TASKS or re.fullmatch(r"bimanual-\d+|gym(-state)?:.+", name):
+    if name in TASKS or BIMANUAL_FORM.fullmatch(name) or GYM_FORM.fullmatch(name):
         raise ValueError(f"the task name {name!r} is taken")
     if not callable(factory):
         raise ValueError(f"a task factory must be callable, got {type(factory).__name__}")
@@ -81,9 +84,9 @@ def make_task(name: str, options: Mapping[str, Any] | None = None) -> Task:
     factory: Callable[..., Task]
     if name in TASKS:
         factory = TASKS[name]
-    elif match := re.fullmatch(r"bimanual-(\d+)", name):
+    elif match := BIMANUAL_FORM.fullmatch(name):
         factory = partial(BimanualReaching, int(match.group(1)))
-    elif match := re.fullmatch(r"gym(-state)?:(.+)", name):
+    elif match := GYM_FORM.fullmatch(name):
         from groupps.tasks.gym import GymTask
 
         factory = partial(GymTask, match.group(2), features="state" if match.group(1) else "time")
