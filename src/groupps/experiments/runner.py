@@ -308,12 +308,12 @@ def _settings_text(settings: Mapping[str, Any]) -> str:
 
 
 def _check_settings(folder: RunFolder, spec: RunSpec) -> None:
-    """``ValueError`` when the run folder holds work (a checkpoint or a finished run) of other
-    optimiser settings than ``spec`` gives now, or of a version that did not record them (a folder
-    without a ``config.json`` is left to the other checks). A setting that the folder does not name,
-    added in a later version, matches at the value the folder's run was made with
+    """``ValueError`` when the run folder of ``spec`` (its ``config.json`` holds ``spec``) holds work
+    (a checkpoint or a finished run) of other optimiser settings than ``spec`` gives now, or of a
+    version that did not record them. A setting that the folder does not name, added in a later
+    version, matches at the value the folder's run was made with
     ([`settings_of_earlier_files`][groupps.algorithms.base.Config.settings_of_earlier_files])."""
-    if not (folder.has_work() and folder.spec() is not None):
+    if not folder.has_work():
         return
     stored = folder.settings()
     if stored is None:
@@ -377,7 +377,9 @@ def _checked_folders(specs: Sequence[RunSpec], out: Path) -> dict[str, RunFolder
     folders = {spec.name: RunFolder.of(out, spec) for spec in specs}
     for spec in specs:
         stored = folders[spec.name].spec()
-        if stored is not None and stored != spec:
+        if stored is None:  # a folder without a config.json holds no run yet
+            continue
+        if stored != spec:
             raise ValueError(
                 f"{folders[spec.name].path} holds a run with other settings ({stored}); "
                 "use another output folder"
