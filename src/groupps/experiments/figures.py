@@ -141,8 +141,6 @@ def sweep_figure(
     in every panel."""
     from matplotlib.figure import Figure
 
-    if band not in BANDS:
-        raise unknown_name("band", band, BANDS)
     tasks = list(dict.fromkeys(c.task for c in curves))
     labels = list(dict.fromkeys(c.label for c in curves))
     fig = Figure(figsize=(3.0 + 5.0 * len(tasks), 4.5), layout="constrained")

@@ -19,6 +19,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from groupps.experiments import stats, store
+from groupps.experiments.locomotion import threshold_line
 from groupps.experiments.metrics import better
 from groupps.experiments.run_folder import RunFolder
 from groupps.experiments.spec import BASE_COLUMNS, NO_GROUPING
@@ -124,7 +125,7 @@ def _methods(sweep: Path) -> dict[Method, dict[int, list[dict[str, Any]] | None]
         spec = folder.spec() if path.is_dir() else None
         if spec is None:
             continue
-        key = (spec.task, spec.algorithm, spec.grouping, spec.profile)
+        key: Method = (spec.task, spec.algorithm, spec.grouping, spec.profile)  # METHOD_FIELDS
         methods.setdefault(key, {})[spec.seed] = folder.saved_rows()
     listed = store.read_csv(sweep / "results.csv") if (sweep / "results.csv").is_file() else []
     order = list(dict.fromkeys(tuple(row[name] for name in METHOD_FIELDS) for row in listed))
@@ -144,13 +145,13 @@ def _curves(
 ) -> Curves:
     by_seed = {seed: rows for seed, rows in sorted(runs.items()) if rows}
     task, algorithm, grouping, profile = key
-    names = list(next(iter(by_seed.values()))[0])
+    first = next(iter(by_seed.values()))
+    names = list(first[0])
     metric = metric or headline_metric(names)
     if metric not in names:
         recorded = [n for n in names if n not in BASE_COLUMNS]
         raise unknown_name("metric", metric, recorded, f" in {sweep}")
     n = min(len(rows) for rows in by_seed.values())
-    first = next(iter(by_seed.values()))
     label = algorithm + ("" if grouping == NO_GROUPING else f" ({grouping})")
     label += "" if profile == "default" else f", {profile}"
     return Curves(
@@ -170,7 +171,7 @@ def _curves(
 
 def headline_metric(columns: Sequence[str]) -> str:
     """The task's metric among a run's result columns: the first after the base columns (see
-    `groupps.experiments.runner.columns`)."""
+    [`columns`][groupps.experiments.spec.columns])."""
     return next(name for name in columns if name not in BASE_COLUMNS)
 
 
@@ -248,8 +249,6 @@ def reference_lines(curves: Sequence[Curves]) -> dict[str, list[tuple[str, float
     """The horizontal lines a figure of ``curves`` draws per task: the start, where every curve of
     the task starts from the same value (mean over seeds at iteration 0), and ARS's reward threshold
     for the locomotion environments (`threshold_line`)."""
-    from groupps.experiments.locomotion import threshold_line
-
     lines: dict[str, list[tuple[str, float]]] = {}
     for task in dict.fromkeys(c.task for c in curves):
         mine = [c for c in curves if c.task == task]
