@@ -27,9 +27,10 @@ each run is built by :class:`groupps.experiments.runner.RunSpec`, so its numbers
 
 Writes one row per run to ``benchmarks/results/ablation-<study>.csv``, the summary table (mean ±
 std over seeds, Welch's p against the study's first method: GrouPS's classic profile, or the default
-for ``progress``) to ``ablation-<study>.md`` and the final values
-alone, one column per task (the README's table), to ``ablation-<study>-final.md``; ``--tables``
-writes the two tables from the CSV file without running anything:
+for ``progress``) to ``ablation-<study>.md``, the final values alone, one column per task (the
+README's table), to ``ablation-<study>-final.md``, and on the tasks with known synergies how many
+seeds end with W within 20 degrees of them to ``ablation-<study>-angles.md``; ``--tables`` writes
+the tables from the CSV file without running anything:
 
     python benchmarks/ablation.py factor-model|exploration [--seeds 10] [--workers 2] [--methods ...]
 
@@ -150,6 +151,30 @@ STUDIES: dict[str, tuple[Method, ...]] = {
         ),
         ("GrouPS progress, K = 2", "groups", "progress", {"latent_dim": 2}),
         ("GrouPS progress, the path's share by curvature", "groups", "progress", {"path_share": "curvature"}),
+        (
+            "GrouPS curvature, path rate 0.05",
+            "groups",
+            "curvature",
+            {"path_rate": 0.05},
+        ),
+        (
+            "GrouPS curvature, path rate 0.03",
+            "groups",
+            "curvature",
+            {"path_rate": 0.03},
+        ),
+        (
+            "GrouPS curvature, path rate 0.02",
+            "groups",
+            "curvature",
+            {"path_rate": 0.02},
+        ),
+        (
+            "GrouPS curvature, path rate 0.01",
+            "groups",
+            "curvature",
+            {"path_rate": 0.01},
+        ),
         ("PePPEr default", "pepper", "default", {}),
         ("PePPEr progress", "pepper", "progress", {}),
         CMAES,
@@ -312,6 +337,37 @@ def final_table(rows: list[dict[str, object]], methods: tuple[Method, ...]) -> s
     return "\n".join(lines) + "\n"
 
 
+ANGLE_TARGET = 20.0
+"""Degrees: W within this largest principal angle of span(W*) counts as having found the synergies
+(the target of ``docs/valley.md``)."""
+
+
+def angle_table(rows: list[dict[str, object]], methods: tuple[Method, ...]) -> str:
+    """Per method and task with the synergies known: how many seeds end with the largest principal
+    angle between span(W*) and W's dominant subspace within `ANGLE_TARGET`, and the median angle;
+    empty when no run has an angle."""
+    tasks = [t for t, _ in TASKS if any(r["task"] == t and r["angle_deg"] != "" for r in rows)]
+    if not tasks:
+        return ""
+    lines = [
+        f"| method | {' | '.join(tasks)} |",
+        "|---|" + "---|" * len(tasks),
+    ]
+    for label, *_ in methods:
+        cells = []
+        for task in tasks:
+            angles = [
+                float(r["angle_deg"])  # type: ignore[arg-type]
+                for r in rows
+                if r["task"] == task and r["method"] == label and r["angle_deg"] != ""
+            ]
+            within = sum(a <= ANGLE_TARGET for a in angles)
+            cells.append(f"{within} of {len(angles)} (median {np.median(angles):.0f})" if angles else "")
+        if any(cells):
+            lines.append(f"| {label} | " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("study", choices=list(STUDIES))
@@ -357,6 +413,8 @@ def main() -> None:
     summary = table(rows, STUDIES[args.study], args.iterations)
     (RESULTS / f"{name}.md").write_text(summary)
     (RESULTS / f"{name}-final.md").write_text(final_table(rows, STUDIES[args.study]))
+    if angles := angle_table(rows, STUDIES[args.study]):
+        (RESULTS / f"{name}-angles.md").write_text(angles)
     print(summary)
 
 

@@ -1,7 +1,9 @@
-"""Run a benchmark's jobs in worker processes, printing how many have finished."""
+"""Run a benchmark's jobs in worker processes, printing how many have finished, and the command line
+of a sweep over seeds."""
 
 from __future__ import annotations
 
+import argparse
 from collections.abc import Callable, Sequence
 from multiprocessing import Pool
 from typing import Any
@@ -21,3 +23,12 @@ def run_jobs(
             print(f"\r{i}/{len(jobs)} runs", end="", flush=True)
     print()
     return results
+
+
+def sweep_parser(description: str) -> argparse.ArgumentParser:
+    """A benchmark's command line with ``--seeds`` (10), ``--iterations`` (100) and ``--workers`` (2)."""
+    parser = argparse.ArgumentParser(description=description)
+    parser.add_argument("--seeds", type=int, default=10)
+    parser.add_argument("--iterations", type=int, default=100)
+    parser.add_argument("--workers", type=int, default=2)
+    return parser

@@ -14,12 +14,11 @@ last iteration. Rows go to ``benchmarks/results/valley-start.csv`` and a table t
 
 from __future__ import annotations
 
-import argparse
 import csv
 from pathlib import Path
 
 import numpy as np
-from progress_pool import run_jobs
+from progress_pool import run_jobs, sweep_parser
 
 from groupps.algorithms import make_optimizer
 from groupps.experiments.backends import one_blas_thread
@@ -55,11 +54,7 @@ def last_at_or_above_start(ratios: np.ndarray) -> int:
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--seeds", type=int, default=10)
-    parser.add_argument("--iterations", type=int, default=100)
-    parser.add_argument("--workers", type=int, default=2)
-    args = parser.parse_args()
+    args = sweep_parser(__doc__.splitlines()[0]).parse_args()
     arms = [("groups", "progress", v) for v in VARIANCES] + [PEER]
     jobs = [
         (method, profile, v, c, seed, args.iterations)

@@ -76,5 +76,9 @@ def test_the_valley_pages_ablation_tables_are_the_results_files():
         "ablation-progress-synergy-60-synergy-120-final.md",
         "ablation-progress-final.md",
         "ablation-progress-300-valley-144-final.md",
+        "ablation-progress-300-valley-36-valley-72-final.md",
+        "ablation-progress-valley-36-valley-72-angles.md",
+        "ablation-progress-300-valley-36-valley-72-angles.md",
+        "valley-oracle.md",
     ):
         assert (ROOT / "benchmarks" / "results" / name).read_text().strip() in page, name
