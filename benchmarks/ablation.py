@@ -357,7 +357,7 @@ def angle_table(rows: list[dict[str, object]], methods: tuple[Method, ...]) -> s
         cells = []
         for task in tasks:
             angles = [
-                float(r["angle_deg"])  # type: ignore[arg-type]
+                float(r["angle_deg"])
                 for r in rows
                 if r["task"] == task and r["method"] == label and r["angle_deg"] != ""
             ]

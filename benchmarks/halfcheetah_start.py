@@ -1,0 +1,95 @@
+"""GrouPS's initial variance on HalfCheetah-v5 at ARS's budget, beside ARS run here (run on demand):
+what limits GrouPS there.
+
+The runs are sweeps of ``groupps run`` and the locomotion study, read from their folders:
+
+    groupps reproduce locomotion --environments HalfCheetah-v5 --out runs/locomotion
+    groupps run --task gym-state:HalfCheetah-v5 --grouping legs --iterations 57 --seeds 5 \\
+        --setting initial_variance=V --out runs/hc-start/vV          # V = 0.1, 0.01
+    python benchmarks/halfcheetah_start.py --study runs/locomotion/HalfCheetah-v5 --starts runs/hc-start
+
+GrouPS with the legs as groups at the study's default variance (1.0), at every ``vV`` folder's,
+and ARS V2-t: per seed the final and best return of the mean policy, the training episodes to ARS's
+threshold of 3430 and the exploration's spread per controller entry at the end (the
+``exploration_rms`` column), to ``benchmarks/results/halfcheetah-start.csv``, and per configuration
+the seeds reaching the threshold, their median episodes, the final return and the spread at the
+end (mean ± std over seeds) to ``halfcheetah-start.md``.
+"""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+import numpy as np
+
+from groupps.experiments import store
+from groupps.experiments.locomotion import ARS_TABLE_1, episodes_to_threshold
+
+RESULTS = Path(__file__).parent / "results"
+THRESHOLD = ARS_TABLE_1["HalfCheetah-v5"].threshold
+
+
+def seed_rows(label: str, runs: list[Path]) -> list[dict[str, object]]:
+    """One row per finished run folder (its ``metrics.csv``; a run still going has none yet)."""
+    found = []
+    for run in runs:
+        if not (run / "metrics.csv").exists():
+            continue
+        rows = store.read_csv(run / "metrics.csv")
+        found.append({
+            "method": label,
+            "seed": int(rows[-1]["seed"]),
+            "episodes": int(rows[-1]["rollouts"]),
+            "final_return": float(rows[-1]["policy_return"]),
+            "best_return": max(float(r["policy_return"]) for r in rows[1:]),
+            "episodes_to_threshold": episodes_to_threshold(rows, THRESHOLD) or "",
+            "exploration_rms_end": float(rows[-1]["exploration_rms"]),
+        })  # fmt: skip
+    return found
+
+
+def table(rows: list[dict[str, object]]) -> str:
+    """Per method: the seeds reaching the threshold, their median episodes, final return and spread."""
+    lines = [
+        f"| method | seeds | episodes | seeds reaching {THRESHOLD:g} | median episodes to it "
+        "| final return | best return (mean) | exploration spread at the end |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    for label in dict.fromkeys(str(r["method"]) for r in rows):
+        mine = [r for r in rows if r["method"] == label]
+        reached = [int(r["episodes_to_threshold"]) for r in mine if r["episodes_to_threshold"] != ""]
+        final = [float(r["final_return"]) for r in mine]
+        rms = [float(r["exploration_rms_end"]) for r in mine]
+        best = np.mean([float(r["best_return"]) for r in mine])
+        median = f"{np.median(reached):.0f}" if reached else ""
+        lines.append(
+            f"| {label} | {len(mine)} | {mine[0]['episodes']} | {len(reached)} of {len(mine)} | {median} "
+            f"| {np.mean(final):.0f} ± {np.std(final):.0f} | {best:.0f} "
+            f"| {np.mean(rms):.2g} ± {np.std(rms):.1g} |"
+        )
+    return "\n".join(lines) + "\n"
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument(
+        "--study", type=Path, required=True, help="the locomotion study's HalfCheetah-v5 folder"
+    )
+    parser.add_argument("--starts", type=Path, required=True, help="the folder of the vV sweeps")
+    args = parser.parse_args()
+    rows = seed_rows(
+        "GrouPS (legs), initial variance 1 (default)", sorted(args.study.glob("runs/groups-legs-seed*"))
+    )
+    for folder in sorted(args.starts.glob("v*"), key=lambda f: -float(f.name[1:])):
+        rows += seed_rows(f"GrouPS (legs), initial variance {folder.name[1:]}", sorted(folder.glob("runs/*")))
+    rows += seed_rows("ARS V2-t (run here)", sorted(args.study.glob("runs/ars-none-seed*")))
+    RESULTS.mkdir(exist_ok=True)
+    store.write_csv(RESULTS / "halfcheetah-start.csv", rows, list(rows[0]))
+    summary = table(rows)
+    (RESULTS / "halfcheetah-start.md").write_text(summary)
+    print(summary)
+
+
+if __name__ == "__main__":
+    main()
