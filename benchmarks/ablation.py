@@ -151,29 +151,9 @@ STUDIES: dict[str, tuple[Method, ...]] = {
         ),
         ("GrouPS progress, K = 2", "groups", "progress", {"latent_dim": 2}),
         ("GrouPS progress, the path's share by curvature", "groups", "progress", {"path_share": "curvature"}),
-        (
-            "GrouPS curvature, path rate 0.05",
-            "groups",
-            "curvature",
-            {"path_rate": 0.05},
-        ),
-        (
-            "GrouPS curvature, path rate 0.03",
-            "groups",
-            "curvature",
-            {"path_rate": 0.03},
-        ),
-        (
-            "GrouPS curvature, path rate 0.02",
-            "groups",
-            "curvature",
-            {"path_rate": 0.02},
-        ),
-        (
-            "GrouPS curvature, path rate 0.01",
-            "groups",
-            "curvature",
-            {"path_rate": 0.01},
+        *(
+            (f"GrouPS curvature, path rate {rate}", "groups", "curvature", {"path_rate": rate})
+            for rate in (0.05, 0.03, 0.02, 0.01)
         ),
         ("PePPEr default", "pepper", "default", {}),
         ("PePPEr progress", "pepper", "progress", {}),

@@ -26,7 +26,7 @@ import numpy as np
 
 from groupps.experiments import store
 from groupps.experiments.backends import ProcessBackend
-from groupps.experiments.locomotion import ARS_HYPERPARAMETERS, ARS_TABLE_1, episodes_to_threshold
+from groupps.experiments.locomotion import ARS_HYPERPARAMETERS, ARS_TABLE_1, run_outcome
 from groupps.experiments.runner import NO_GROUPING, RunSpec, SweepOptions, run_sweep
 
 RESULTS = Path(__file__).parent / "results"
@@ -81,12 +81,12 @@ def main() -> None:
         rows = run_sweep(sweep(env_id, variant, args.seeds), folder, options)
         for seed in range(args.seeds):
             run = sorted((r for r in rows if int(r["seed"]) == seed), key=lambda r: int(r["iteration"]))
-            returns = [-float(r["negative_return"]) for r in run]
-            episodes = episodes_to_threshold(run, bench.threshold)
+            outcome = run_outcome(run, bench.threshold)
+            episodes = outcome.episodes_to_threshold
             per_seed.append({
                 "environment": env_id, "variant": variant, "seed": seed, "episodes": int(run[-1]["rollouts"]),
                 "threshold": bench.threshold, "episodes_to_threshold": "" if episodes is None else episodes,
-                "final_return": returns[-1], "best_return": max(returns[1:]),
+                "final_return": outcome.final_return, "best_return": outcome.best_return,
                 "ars_v2t_episodes_v1_env": bench.ars_episodes,
             })  # fmt: skip
     lines = [variant_line(per_seed, env_id, variant) for env_id, variant in _variants(per_seed)]

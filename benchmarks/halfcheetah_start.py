@@ -24,7 +24,7 @@ from pathlib import Path
 import numpy as np
 
 from groupps.experiments import store
-from groupps.experiments.locomotion import ARS_TABLE_1, episodes_to_threshold
+from groupps.experiments.locomotion import ARS_TABLE_1, run_outcome
 
 RESULTS = Path(__file__).parent / "results"
 THRESHOLD = ARS_TABLE_1["HalfCheetah-v5"].threshold
@@ -37,13 +37,15 @@ def seed_rows(label: str, runs: list[Path]) -> list[dict[str, object]]:
         if not (run / "metrics.csv").exists():
             continue
         rows = store.read_csv(run / "metrics.csv")
+        outcome = run_outcome(rows, THRESHOLD)
+        episodes = outcome.episodes_to_threshold
         found.append({
             "method": label,
             "seed": int(rows[-1]["seed"]),
             "episodes": int(rows[-1]["rollouts"]),
-            "final_return": float(rows[-1]["policy_return"]),
-            "best_return": max(float(r["policy_return"]) for r in rows[1:]),
-            "episodes_to_threshold": episodes_to_threshold(rows, THRESHOLD) or "",
+            "final_return": outcome.final_return,
+            "best_return": outcome.best_return,
+            "episodes_to_threshold": "" if episodes is None else episodes,
             "exploration_rms_end": float(rows[-1]["exploration_rms"]),
         })  # fmt: skip
     return found

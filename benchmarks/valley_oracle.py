@@ -21,7 +21,6 @@ import numpy as np
 from progress_pool import run_jobs, sweep_parser
 
 from groupps.algorithms import make_optimizer
-from groupps.algorithms.cmaes import CMAESConfig
 from groupps.experiments import store
 from groupps.experiments.backends import one_blas_thread
 from groupps.tasks import make_task
@@ -29,8 +28,6 @@ from groupps.weighting import POPULATION_SIZE
 
 RESULTS = Path(__file__).parent / "results"
 TASKS = ("valley-36", "valley-72", "valley-144")
-START_VARIANCE = CMAESConfig().initial_variance
-"""Mirrored CMA-ES's start across the valley, in units of the exploration scale."""
 
 
 def one_run(job: tuple[str, int, int]) -> dict[str, object]:

@@ -7,7 +7,15 @@ import pytest
 
 from groupps.cli import main
 from groupps.experiments import locomotion
-from groupps.experiments.locomotion import ARS_TABLE_1, Benchmark, episodes_to_threshold, experiments, methods
+from groupps.experiments.locomotion import (
+    ARS_TABLE_1,
+    Benchmark,
+    RunOutcome,
+    episodes_to_threshold,
+    experiments,
+    methods,
+    run_outcome,
+)
 from groupps.experiments.store import read_csv
 
 from .looking import plot_and_compare
@@ -21,6 +29,13 @@ def test_episodes_to_threshold_is_the_first_crossing_of_the_mean_policy():
     assert episodes_to_threshold(rows, 50.0) == 120
     assert episodes_to_threshold(rows, -10.0) == 0
     assert episodes_to_threshold(rows, 61.0) is None
+
+
+def test_a_runs_outcome_is_its_last_return_its_best_after_an_update_and_its_first_crossing():
+    returns = [70.0, 10.0, 40.0, 20.0]  # the start is best, but it is no update's
+    rows = [{"negative_return": repr(-g), "rollouts": str(30 * i)} for i, g in enumerate(returns)]
+    assert run_outcome(rows, 30.0) == RunOutcome(20.0, 40.0, 0)
+    assert run_outcome(rows, 80.0) == RunOutcome(20.0, 40.0, None)
 
 
 def test_bodies_with_limbs_get_their_limb_grouping_first_and_every_body_one_group():

@@ -201,6 +201,22 @@ def episodes_to_threshold(rows: Sequence[dict[str, Any]], threshold: float) -> i
     return None
 
 
+@dataclass(frozen=True)
+class RunOutcome:
+    """What one run reached: the final and best return of its mean policy (the best after an
+    update) and the training rollouts to a threshold (None if it never got there)."""
+
+    final_return: float
+    best_return: float
+    episodes_to_threshold: int | None
+
+
+def run_outcome(rows: Sequence[dict[str, Any]], threshold: float) -> RunOutcome:
+    """The `RunOutcome` of one run's rows, in iteration order (row 0 before any update)."""
+    returns = [-float(row["negative_return"]) for row in rows]
+    return RunOutcome(returns[-1], max(returns[1:]), episodes_to_threshold(rows, threshold))
+
+
 def _method_rows(
     env_id: str, exp: Experiment, results: Sequence[dict[str, Any]], seeds: int
 ) -> list[dict[str, Any]]:
@@ -215,9 +231,10 @@ def _method_rows(
             )
             for seed in range(seeds)
         ]
-        finals = np.array([-float(run[-1]["negative_return"]) for run in runs])
-        best = np.array([max(-float(r["negative_return"]) for r in run[1:]) for run in runs])  # after updates
-        reached = [episodes_to_threshold(run, bench.threshold) for run in runs]
+        outcomes = [run_outcome(run, bench.threshold) for run in runs]
+        finals = np.array([o.final_return for o in outcomes])
+        best = np.array([o.best_return for o in outcomes])
+        reached = [o.episodes_to_threshold for o in outcomes]
         hits = [n for n in reached if n is not None]
         rows.append(
             {
