@@ -6,10 +6,14 @@ The runs are sweeps of ``groupps run`` and the locomotion study, read from their
     groupps reproduce locomotion --environments HalfCheetah-v5 --out runs/locomotion
     groupps run --task gym-state:HalfCheetah-v5 --grouping legs --iterations 57 --seeds 5 \\
         --setting initial_variance=V --out runs/hc-start/vV          # V = 0.1, 0.01
-    python benchmarks/halfcheetah_start.py --study runs/locomotion/HalfCheetah-v5 --starts runs/hc-start
+    groupps run --task gym-state:HalfCheetah-v5 --algorithm cmaes --iterations 57 --seeds 5 \\
+        --setting initial_variance=0.02 --out runs/hc-start-cmaes/v0.02
+    python benchmarks/halfcheetah_start.py --study runs/locomotion/HalfCheetah-v5 \\
+        --starts runs/hc-start runs/hc-start-cmaes
 
-GrouPS with the legs as groups at the study's default variance (1.0), at every ``vV`` folder's,
-and ARS V2-t: per seed the final and best return of the mean policy, the training episodes to ARS's
+GrouPS with the legs as groups and CMA-ES at the study's default variances (1.0 and 0.35), at every
+``vV`` folder's (the method read from its runs' ``config.json``), and ARS V2-t: per seed the final
+and best return of the mean policy, the training episodes to ARS's
 threshold of 3430 and the exploration's spread per controller entry at the end (the
 ``exploration_rms`` column), to ``benchmarks/results/halfcheetah-start.csv``, and per configuration
 the seeds reaching the threshold, their median episodes, the final return and the spread at the
@@ -19,15 +23,19 @@ end (mean ± std over seeds) to ``halfcheetah-start.md``.
 from __future__ import annotations
 
 import argparse
+import json
 from pathlib import Path
 
 import numpy as np
 
 from groupps.experiments import store
-from groupps.experiments.locomotion import ARS_TABLE_1, run_outcome
+from groupps.experiments.locomotion import ARS_TABLE_1, methods, run_outcome
 
 RESULTS = Path(__file__).parent / "results"
-THRESHOLD = ARS_TABLE_1["HalfCheetah-v5"].threshold
+ENVIRONMENT = "HalfCheetah-v5"
+THRESHOLD = ARS_TABLE_1[ENVIRONMENT].threshold
+LABELS = dict(methods(ENVIRONMENT))
+"""The study's label of each (algorithm, grouping)."""
 
 
 def seed_rows(label: str, runs: list[Path]) -> list[dict[str, object]]:
@@ -49,6 +57,12 @@ def seed_rows(label: str, runs: list[Path]) -> list[dict[str, object]]:
             "exploration_rms_end": float(rows[-1]["exploration_rms"]),
         })  # fmt: skip
     return found
+
+
+def run_method(run: Path) -> tuple[str, str]:
+    """(algorithm, grouping) of a run folder, from its ``config.json``."""
+    config = json.loads((run / "config.json").read_text())
+    return (config["algorithm"], config["grouping"])
 
 
 def table(rows: list[dict[str, object]]) -> str:
@@ -78,14 +92,20 @@ def main() -> None:
     parser.add_argument(
         "--study", type=Path, required=True, help="the locomotion study's HalfCheetah-v5 folder"
     )
-    parser.add_argument("--starts", type=Path, required=True, help="the folder of the vV sweeps")
-    args = parser.parse_args()
-    rows = seed_rows(
-        "GrouPS (legs), initial variance 1 (default)", sorted(args.study.glob("runs/groups-legs-seed*"))
+    parser.add_argument(
+        "--starts", type=Path, nargs="+", required=True, help="folders of vV sweeps, one method each"
     )
-    for folder in sorted(args.starts.glob("v*"), key=lambda f: -float(f.name[1:])):
-        rows += seed_rows(f"GrouPS (legs), initial variance {folder.name[1:]}", sorted(folder.glob("runs/*")))
-    rows += seed_rows("ARS V2-t (run here)", sorted(args.study.glob("runs/ars-none-seed*")))
+    args = parser.parse_args()
+    rows = []
+    for method, start in ((("groups", "legs"), "1"), (("cmaes", "none"), "0.35")):
+        runs = sorted(args.study.glob(f"runs/{'-'.join(method)}-seed*"))
+        rows += seed_rows(f"{LABELS[method]}, initial variance {start} (default)", runs)
+        for starts in args.starts:
+            for folder in sorted(starts.glob("v*"), key=lambda f: -float(f.name[1:])):
+                runs = sorted(folder.glob("runs/*"))
+                if runs and run_method(runs[0]) == method:
+                    rows += seed_rows(f"{LABELS[method]}, initial variance {folder.name[1:]}", runs)
+    rows += seed_rows(LABELS[("ars", "none")], sorted(args.study.glob("runs/ars-none-seed*")))
     RESULTS.mkdir(exist_ok=True)
     store.write_csv(RESULTS / "halfcheetah-start.csv", rows, list(rows[0]))
     summary = table(rows)
