@@ -155,6 +155,14 @@ STUDIES: dict[str, tuple[Method, ...]] = {
             (f"GrouPS curvature, path rate {rate}", "groups", "curvature", {"path_rate": rate})
             for rate in (0.05, 0.03, 0.02, 0.01)
         ),
+        ("GrouPS default + two-point step size (TPA)", "groups", "default", {"step_size": "tpa"}),
+        ("GrouPS curvature + two-point step size (TPA)", "groups", "curvature", {"step_size": "tpa"}),
+        (
+            "GrouPS curvature, path rate 0.03 + two-point step size (TPA)",
+            "groups",
+            "curvature",
+            {"path_rate": 0.03, "step_size": "tpa"},
+        ),
         ("PePPEr default", "pepper", "default", {}),
         ("PePPEr progress", "pepper", "progress", {}),
         CMAES,

@@ -2,6 +2,8 @@
 
 import numpy as np
 
+from groupps import GrouPS
+from groupps.algorithms.groups import profile
 from groupps.features import gaussian_time_features
 
 PHI = gaussian_time_features(15, np.linspace(0, 16, 5), 3.0)  # (T=15, p=5)
@@ -16,3 +18,16 @@ def shaped(d, p):
 def quadratic_return(controllers):
     """Positive return with its optimum at TARGET, shape (H,)."""
     return np.exp(-np.sum((controllers - TARGET) ** 2, axis=(1, 2)) / 4)
+
+
+def run_step_size(returns_of, iterations, profile_name, step_size, **settings):
+    """GrouPS (two groups of three rows, K = 2, seed 0, initial variance 0.1) at a profile and step
+    size, run for ``iterations``; returns it and sigma before and after every update."""
+    opt = GrouPS(PHI, [[0, 1], [2]], profile(profile_name), latent_dim=2, seed=0, initial_variance=0.1,
+                 step_size=step_size, **settings)  # fmt: skip
+    sigmas = [opt.sigma]
+    for _ in range(iterations):
+        k = opt.ask()
+        opt.tell(k, returns_of(k))
+        sigmas.append(opt.sigma)
+    return opt, np.array(sigmas)

@@ -12,6 +12,8 @@ from groupps.algorithms.step_size import CumulativeStepSize, effective_sample_si
 from groupps.features import gaussian_time_features
 from groupps.weighting import best_rollouts, rank_weights
 
+from .problems import run_step_size
+
 PHI = gaussian_time_features(15, np.linspace(0, 16, 5), 3.0)  # (T=15, p=5)
 
 
@@ -57,24 +59,10 @@ def test_csa_changes_sigma_by_at_most_a_factor_e_per_update():
     assert csa.update(np.full(5, 1e100), mu_eff=8.0) == pytest.approx(np.e**2, rel=1e-12)
 
 
-def _run(returns_of, iterations=25, **kwargs):
-    """The classic profile with CSA (and ``kwargs``), so that step-size control acts alone."""
-    opt = GrouPS(
-        PHI,
-        [[0, 1], [2]],
-        profile("classic"),
-        latent_dim=2,
-        seed=0,
-        initial_variance=0.1,
-        step_size="csa",
-        **kwargs,
-    )
-    sigmas = [opt.sigma]
-    for _ in range(iterations):
-        k = opt.ask()
-        opt.tell(k, returns_of(k))
-        sigmas.append(opt.sigma)
-    return opt, np.array(sigmas)
+def _run(returns_of, iterations=25, step_size="csa", **kwargs):
+    """The classic profile with CSA (or ``step_size``, and ``kwargs``), so that step-size control
+    acts alone."""
+    return run_step_size(returns_of, iterations, "classic", step_size, **kwargs)
 
 
 def test_csa_grows_sigma_on_a_linear_slope_and_shrinks_it_at_an_optimum():
@@ -93,16 +81,17 @@ def test_sigma_scales_what_ask_draws_and_the_fit_sees_unit_scale():
     np.testing.assert_allclose(k.var(axis=0).mean(axis=1), sigmas[-1] ** 2 * spread, rtol=0.1)
 
 
-def test_csa_checkpoint_resumes_exactly(tmp_path):
+@pytest.mark.parametrize("step_size", ["csa", "tpa"])
+def test_step_size_checkpoint_resumes_exactly(tmp_path, step_size):
     slope = np.random.default_rng(3).standard_normal((3, 5))
 
     def returns_of(k):
         return np.exp(np.einsum("dp,hdp->h", slope, k) / 10)
 
-    straight, _ = _run(returns_of, iterations=8, weights="rank")
-    opt, _ = _run(returns_of, iterations=4, weights="rank")
-    opt.save(tmp_path / "csa.ckpt")
-    resumed = GrouPS.load(tmp_path / "csa.ckpt")
+    straight, _ = _run(returns_of, iterations=8, step_size=step_size, weights="rank")
+    opt, _ = _run(returns_of, iterations=4, step_size=step_size, weights="rank")
+    opt.save(tmp_path / "opt.ckpt")
+    resumed = GrouPS.load(tmp_path / "opt.ckpt")
     for _ in range(4):
         k = resumed.ask()
         resumed.tell(k, returns_of(k))
@@ -143,16 +132,17 @@ def test_the_paper_classic_and_unmirrored_profiles_give_the_numbers_they_gave_be
 def test_bad_exploration_settings():
     with pytest.raises(ValueError, match="weights must be 'returns' or 'rank'"):
         GrouPS(PHI, [[0, 1, 2]], weights="softmax")
-    with pytest.raises(ValueError, match="step_size must be 'none' or 'csa'"):
-        GrouPS(PHI, [[0, 1, 2]], step_size="tpa")
+    with pytest.raises(ValueError, match="step_size must be 'none' or 'csa' or 'tpa'"):
+        GrouPS(PHI, [[0, 1, 2]], step_size="msr")
     with pytest.raises(ValueError, match="the shift must have 4 entries"):
         CumulativeStepSize(4).update(np.zeros(5), mu_eff=2.0)
 
 
-def test_pepper_takes_the_same_levers():
+@pytest.mark.parametrize("step_size", ["csa", "tpa"])
+def test_pepper_takes_the_same_levers(step_size):
     slope = np.random.default_rng(3).standard_normal((3, 5))
     opt = PePPEr(
-        PHI, [[0, 1, 2]], latent_dim=2, seed=0, initial_variance=0.1, weights="rank", step_size="csa"
+        PHI, [[0, 1, 2]], latent_dim=2, seed=0, initial_variance=0.1, weights="rank", step_size=step_size
     )
     for _ in range(15):
         k = opt.ask()

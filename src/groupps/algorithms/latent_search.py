@@ -23,6 +23,7 @@ from groupps.algorithms.step_size import (
     mirrored_sample_size,
     whiten,
 )
+from groupps.algorithms.two_point import TwoPointStepSize, find_pair, rank_difference
 from groupps.checks import check_choice, check_integer, check_positive
 from groupps.features import check_features
 from groupps.state import StateReader
@@ -57,9 +58,12 @@ class LatentSearchConfig(Config):
         by their returns (the paper's)
     step_size
         ``"csa"``: a global scale sigma on W Z + E, adapted by cumulative
-        step-size adaptation on the path of mean shifts (`groupps.algorithms.step_size`). The
-        fit then sees the rollouts at unit scale, ``M + (K - M) / sigma``, and the mean moves by
-        sigma times the fitted shift; or ``"none"`` (the paper's)
+        step-size adaptation on the path of mean shifts (`groupps.algorithms.step_size`);
+        ``"tpa"``: the same scale adapted by two-point step-size adaptation, one pair of the
+        controllers placed along the mean's last shift (`groupps.algorithms.two_point`; pycma's
+        choice from 300 parameters up). The fit then sees the rollouts at unit scale,
+        ``M + (K - M) / sigma``, and the mean moves by sigma times the fitted shift; or ``"none"``
+        (the paper's)
     memory
         None (the paper's), or the rate c in (0, 1] of a memory of the exploration: W and tau (and alpha)
         are then fitted, with M pinned at 0, to the kept rollouts' steps around the fitted M of this
@@ -149,7 +153,7 @@ class LatentSearchConfig(Config):
         check_integer("inner_iterations", self.inner_iterations)
         check_choice("weight_total", self.weight_total, ("one", "kept"))
         check_choice("weights", self.weights, ("returns", "rank"))
-        check_choice("step_size", self.step_size, ("none", "csa"))
+        check_choice("step_size", self.step_size, ("none", "csa", "tpa"))
         check_choice("state_fit", self.state_fit, ("controllers", "actions"))
         check_choice("mean_start", self.mean_start, ("previous", "kept"))
         check_choice("memory_centre", self.memory_centre, ("fitted", "previous"))
@@ -253,9 +257,12 @@ class LatentSearch(Optimizer):
         config, grouping = self.config, self.grouping
         self.latent_dim = int(config.latent_dim)
         """K, the columns of W (GrouPS's ``max_latent_dim`` lets it grow)."""
-        self.step_size: CumulativeStepSize | None = (
-            None if config.step_size == "none" else CumulativeStepSize(self.action_dim * self.n_features)
-        )
+        n = self.action_dim * self.n_features
+        self.step_size: CumulativeStepSize | TwoPointStepSize | None = {
+            "none": None,
+            "csa": CumulativeStepSize(n),
+            "tpa": TwoPointStepSize(n, self.population_size, self.shape),
+        }[config.step_size]
         self._memory = None if config.memory is None else StepMemory.empty(config.memory, self.action_dim)
         self._path: ProgressPath | None = (
             ProgressPath(np.zeros(self.shape), config.path_rate)
@@ -299,7 +306,26 @@ class LatentSearch(Optimizer):
         if self.config.mirrored:
             z, e = np.concatenate([z, -z])[:h], np.concatenate([e, -e])[:h]
         # in this order, sigma = 1 gives exactly the numbers of W Z + M + E
-        return (self.w @ z) * self.sigma + self.m + e * self.sigma
+        controllers = (self.w @ z) * self.sigma + self.m + e * self.sigma
+        if isinstance(self.step_size, TwoPointStepSize) and h >= 2:
+            self._place_two_point_pair(controllers)
+        return controllers
+
+    def _place_two_point_pair(self, controllers: Array) -> None:
+        """With ``step_size="tpa"``, replace the first drawn controller and its mirror (mirrored) or
+        the first two (H, D, p) by ``M +- sigma l u`` (`TwoPointStepSize.pair_step`), l drawn as
+        ``|N(0, I_{D p})|``; before the first shift nothing changes."""
+        assert isinstance(self.step_size, TwoPointStepSize)
+        noise_variance = 1.0 / self.tau[self.grouping.group_of]
+        covariance = self.w @ self.w.T + np.diag(noise_variance)
+        length = float(np.sqrt(self.rng.chisquare(self.step_size.dimension)))
+        step = self.step_size.pair_step(covariance, length)
+        if step is None:
+            return
+        h = controllers.shape[0]
+        mirror = (h + 1) // 2 if self.config.mirrored else 1
+        controllers[0] = self.m + self.sigma * step
+        controllers[mirror] = self.m - self.sigma * step
 
     @property
     def minimum_told(self) -> int:
@@ -325,11 +351,13 @@ class LatentSearch(Optimizer):
         self.posterior = post
         previous, shift, sigma = self.m, post.m_mean - self.m, self.sigma  # the shift in units of sigma
         drawn_steps = k - previous  # around the M that drew them
-        if self.step_size is not None or self._path is not None:
+        if isinstance(self.step_size, CumulativeStepSize) or self._path is not None:
             mu_eff = self._shift_sample_size(drawn_steps, index, weights)
-        if self.step_size is not None:  # whitened by the covariance that drew the rollouts
+        if isinstance(self.step_size, CumulativeStepSize):  # whitened by the covariance that drew them
             noise_variance = 1.0 / self.tau[self.grouping.group_of]
             self.step_size.update(whiten(shift, self.w, noise_variance), mu_eff)
+        elif isinstance(self.step_size, TwoPointStepSize):
+            self.step_size.update(self._two_point_rank(drawn_steps, r), shift)
         self.m = post.m_mean if sigma == 1.0 else self.m + sigma * shift
         if self._memory is not None:
             centre = previous if self.config.memory_centre == "previous" else post.m_mean
@@ -347,6 +375,15 @@ class LatentSearch(Optimizer):
         self.tau = post.tau_mean / self.config.resize
         self.alpha = post.alpha_mean
         self._after_update()
+
+    def _two_point_rank(self, steps: Array, r: Array) -> float | None:
+        """TPA's rank difference z of the pair among the told steps (H, D, p) around the M that drew
+        them and their returns (H,); None when the pair is not among them."""
+        assert isinstance(self.step_size, TwoPointStepSize)
+        if not np.any(self.step_size.direction):
+            return None
+        pair = find_pair(steps, self.step_size.direction)
+        return None if pair is None else rank_difference(r, *pair)
 
     def _centred(
         self,
@@ -446,7 +483,6 @@ class LatentSearch(Optimizer):
         """The base state with M, W, tau, alpha, K, the step size's state and the memory (not the
         last `posterior`, a diagnostic that the next update does not use: it is None after
         `load`)."""
-        step = self.step_size
         return {
             **super().state(),
             "m": self.m,
@@ -454,7 +490,7 @@ class LatentSearch(Optimizer):
             "tau": self.tau,
             "alpha": self.alpha,
             "latent_dim": self.latent_dim,
-            "step_size": None if step is None else {"sigma": step.sigma, "path": step.path},
+            "step_size": None if self.step_size is None else self.step_size.state(),
             "memory": None if self._memory is None else self._memory.state(),
             **({} if self._path is None else {"progress_path": self._path.vector}),
             **(
@@ -481,9 +517,7 @@ class LatentSearch(Optimizer):
         if (self.step_size is None) != state.is_none("step_size"):
             raise state.error("step_size", f"must be {'null' if self.step_size is None else 'an object'}")
         if self.step_size is not None:
-            step = state.child("step_size")
-            self.step_size.sigma = step.number("sigma", positive=True)
-            self.step_size.path = step.array("path", (self.step_size.dimension,))
+            self.step_size.restore(state.child("step_size"))
         self._memory = StepMemory.read_stored(state, self.config.memory, self.features, self.grouping)
         if self._path is not None:
             self._path.vector = state.array("progress_path", (d, p))

@@ -16,11 +16,13 @@ on a slope the shifts line up and sigma grows, near an optimum they cancel and i
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
 from groupps.checks import check_integer
+from groupps.state import StateReader
 
 Array = NDArray[np.float64]
 
@@ -154,3 +156,11 @@ class CumulativeStepSize:
         # otherwise overflow sigma
         self.sigma *= float(np.exp(min(log_change, MAX_LOG_CHANGE)))
         return self.sigma
+
+    def state(self) -> dict[str, Any]:
+        return {"sigma": self.sigma, "path": self.path}
+
+    def restore(self, state: StateReader) -> None:
+        """Set sigma and the path from ``state`` (as `state` writes it), checked."""
+        self.sigma = state.number("sigma", positive=True)
+        self.path = state.array("path", (self.dimension,))
