@@ -236,3 +236,23 @@ def test_state_features_without_the_bias_are_the_normalised_observation_alone():
     assert np.all(seen[..., -1] == 1.0)
     with pytest.raises(ValueError, match="bias applies to state features only"):
         make_task("gym:Pendulum-v1", {"bias": False})
+
+
+def test_the_shift_comes_off_every_step_of_a_training_episode_and_not_off_an_evaluation():
+    plain, shifted = (make_task("gym-state:Pendulum-v1", {"horizon": 50, "shift": s}) for s in (0.0, 2.0))
+    plain.rng, shifted.rng = np.random.default_rng(4), np.random.default_rng(4)
+    k = np.random.default_rng(0).standard_normal((3, 1, 4))
+    expected = plain.rollout(k).episode_returns - 2.0 * 50  # 50 steps, 2 off each
+    np.testing.assert_allclose(shifted.rollout(k).episode_returns, expected)
+    assert shifted.evaluate(k[0]) == plain.evaluate(k[0])  # the evaluations are the environment's own
+
+
+def test_the_shift_counts_the_steps_an_episode_took_before_it_ended():
+    plain, shifted = (make_task("gym-state:Hopper-v5", {"horizon": 200, "shift": s}) for s in (0.0, 1.0))
+    plain.rng, shifted.rng = np.random.default_rng(5), np.random.default_rng(5)
+    k = np.random.default_rng(1).standard_normal((6, plain.action_dim, plain.features.shape[1]))
+    steps = plain.rollout(k).episode_returns - shifted.rollout(k).episode_returns
+    np.testing.assert_allclose(steps, np.round(steps), atol=1e-9)
+    assert np.all((steps >= 1) & (steps <= 200)) and np.any(steps < 200)  # random controllers fall
+    with pytest.raises(ValueError, match="shift must be a finite number, got 'one'"):
+        make_task("gym:Pendulum-v1", {"shift": "one"})

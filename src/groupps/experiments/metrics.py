@@ -6,7 +6,7 @@ METRIC_LABELS = {
     "regret": "regret 5 - R (points of the 5-point return)",
     "negative_return": "negative episode return (reward units)",
     "policy_return": "return of the mean policy (reward units)",
-    "mean_return": "mean return of the rollouts (reward units)",
+    "mean_return": "mean training return of the rollouts (reward units)",
     "exploration_rms": "RMS exploration of the controllers (controller units)",
     "head_height_min": "lowest head height (m)",
     "left_foot_lift_max": "highest lift of the left sole (m)",

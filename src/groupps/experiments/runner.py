@@ -78,8 +78,10 @@ def run(
 
     Row i describes the policy after i updates: its noise-free metric and return, the rollouts used
     so far, and, of the batch of new rollouts that produced update i (empty at 0), ``mean_return``,
-    their mean return, and ``exploration_rms``, the root mean square over all entries of the
-    controllers' deviations from the mean they were drawn around (how widely the method explores).
+    their mean training return in reward units (a gymnasium task's episode returns less its
+    ``shift``, not the positive weights made of them), and ``exploration_rms``, the root mean square
+    over all entries of the controllers' deviations from the mean they were drawn around (how widely
+    the method explores).
     With ``checkpoint_path``, the run is saved there every ``checkpoint_every`` iterations, and a
     checkpoint already there (of the same spec) is continued instead of starting again.
 
@@ -197,6 +199,8 @@ class _RunState:
         controllers = self.optimizer.ask()
         exploration = float(np.sqrt(np.mean((controllers - self.optimizer.mean) ** 2)))
         returns, seen, episode_returns = self.task.rollout(controllers)
+        # in reward units: a task's own returns, or the episode returns a positive transform came from
+        batch_return = float((returns if episode_returns is None else episode_returns).mean())
         told = _Told(controllers, returns, seen)
         if self.spec.reuse and self.previous is not None:  # reused rollouts keep only their positive returns
             episode_returns = None
@@ -211,7 +215,7 @@ class _RunState:
             told.controllers, told.returns, features=told.features, episode_returns=episode_returns
         )
         self.previous = told
-        self.rows.append(self.row(iteration, float(returns.mean()), exploration))
+        self.rows.append(self.row(iteration, batch_return, exploration))
 
     def tree(self) -> dict[str, Any]:
         """The run as a checkpoint's state tree (`restored` reads it)."""

@@ -18,8 +18,10 @@ stops growing). Every rollout resets the environment with a seed drawn from the 
 
 Returns: the weighting methods need positive returns, so the episode returns G_h of a batch are
 transformed to ``R_h = exp((G_h - max G) / (std G + 1e-8))`` (standardised within the batch, so the
-best rollout gets 1 whatever the reward's scale). The metric is the noise-free policy's
-``negative_return`` -G (lower is better); ``return`` is G itself.
+best rollout gets 1 whatever the reward's scale). With ``shift``, the training episodes' G_h are
+the returns less ``shift`` per step taken (ARS's removal of the survival bonus); the evaluations
+are not shifted. The metric is the noise-free policy's ``negative_return`` -G (lower is better);
+``return`` is G itself.
 
 Groupings: ``one``, and for the MuJoCo bodies with several limbs, named groupings of their actuated
 joints (`LIMB_GROUPS`). The joint names are the actuated joints' names where the environment
@@ -94,6 +96,7 @@ class _FeatureMap:
 
 class _Episode(NamedTuple):
     total: float
+    steps: int  # the environment steps taken before it ended
     seen: Array  # (T, p)
     observations: Array  # (steps, n) when the batch records them, else (0, 0)
 
@@ -113,7 +116,7 @@ class _Batch:
         results = []
         for controller, seed in zip(controllers, seeds, strict=True):
             observation, _ = env.reset(seed=seed)
-            total, done, observed = 0.0, False, []
+            total, done, observed, steps = 0.0, False, [], 0
             seen = np.empty((self.horizon, controller.shape[1]))
             for t in range(self.horizon):
                 if not done:
@@ -124,9 +127,10 @@ class _Batch:
                     action = np.clip(controller @ phi, self.low, self.high)
                     observation, reward, terminated, truncated, _ = env.step(action.astype(np.float32))
                     total += float(reward)
+                    steps += 1
                     done = terminated or truncated
                 seen[t] = phi
-            results.append(_Episode(total, seen, np.array(observed) if observed else np.zeros((0, 0))))
+            results.append(_Episode(total, steps, seen, np.array(observed) if observed else np.zeros((0, 0))))
         return results
 
 
@@ -229,6 +233,11 @@ class GymTask(Task):
         for state features, append a constant 1 to them (``phi = [x, 1]``, the default); False
         acts on ``x`` alone, ARS's policy class (a latent search then needs ``phi . phi > 0`` at
         every step)
+    shift
+        subtracted from every step's reward of the training episodes (`rollout`), not of the
+        evaluations (`evaluate`): ARS's ``shift`` (Mania, Guy & Recht 2018), 1 on Hopper, Walker2d
+        and Ant, whose survival bonus (``healthy_reward``, 1 in the v5 environments) it removes, so
+        that standing still for the whole episode no longer earns more than falling forward
     env_options
         keyword arguments of ``gymnasium.make``
     workers
@@ -251,6 +260,7 @@ class GymTask(Task):
         n_time_features: int = 10,
         normalise: bool | None = None,
         bias: bool = True,
+        shift: float = 0.0,
         env_options: dict[str, Any] | None = None,
         workers: int = 1,
         seed: int | np.random.SeedSequence | None = None,
@@ -290,6 +300,9 @@ class GymTask(Task):
         if not isinstance(bias, bool):
             raise ValueError(f"bias must be True or False, got {bias!r}")
         self.bias = bias
+        if not (isinstance(shift, int | float) and not isinstance(shift, bool) and np.isfinite(shift)):
+            raise ValueError(f"shift must be a finite number, got {shift!r}")
+        self.shift = float(shift)
         if self.state_features:
             n = self._set_up_observations(normalise) + int(bias)  # the observation (and a bias)
         elif normalise:
@@ -333,7 +346,8 @@ class GymTask(Task):
     def episodes(self, controllers: Array, learn: bool = False) -> tuple[Array, Array]:
         """Episode returns (H,) and the features seen (H, T, p) of controllers (H, D, p), run in
         ``workers`` processes (the same numbers for any number). With ``learn``, the observation
-        statistics, frozen during the batch, are updated after it with its observations."""
+        statistics, frozen during the batch, are updated after it with its observations, and the
+        returns are the training returns: ``shift`` times each episode's steps subtracted."""
         k = as_controllers(controllers, (self.action_dim, self.features.shape[1]))
         seeds = [int(self.rng.integers(2**31)) for _ in range(k.shape[0])]
         batch = _Batch(
@@ -349,14 +363,15 @@ class GymTask(Task):
             ]
         if batch.record and self.statistics is not None:
             self.statistics.update(np.concatenate([episode.observations for episode in results]))
-        return np.array([episode.total for episode in results]), np.stack(
+        shift = self.shift if learn else 0.0
+        return np.array([episode.total - shift * episode.steps for episode in results]), np.stack(
             [episode.seen for episode in results]
         )
 
     def rollout(self, controllers: Array) -> Rollouts:
         """Positive returns (H,) (see `positive_weights`), with state features the features
-        seen (H, T, p), and the episode returns (H,) they were made from; updates the observation
-        statistics after the batch."""
+        seen (H, T, p), and the training returns (H,) they were made from (the episode returns less
+        ``shift`` per step); updates the observation statistics after the batch."""
         returns, seen = self.episodes(controllers, learn=True)
         return Rollouts(positive_weights(returns), seen if self.state_features else None, returns)
 
