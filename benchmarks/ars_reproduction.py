@@ -31,9 +31,14 @@ from groupps.experiments.runner import NO_GROUPING, RunSpec, SweepOptions, run_s
 
 RESULTS = Path(__file__).parent / "results"
 LABELS = {"v2-t": "V2-t", "v1-t": "V1-t", "v2-t-no-bias": "V2-t without the bias"}
-OPTIONS = {"v2-t": "", "v1-t": json.dumps({"normalise": False}), "v2-t-no-bias": json.dumps({"bias": False})}
+OPTIONS: dict[str, dict[str, object]] = {
+    "v2-t": {},
+    "v1-t": {"normalise": False},
+    "v2-t-no-bias": {"bias": False},
+}
 """The task options of each variant: V1 acts on raw observations; ``v2-t-no-bias`` on the normalised
-ones alone, without the constant feature (ARS's own policies have no bias)."""
+ones alone, without the constant feature (ARS's own policies have no bias). The environment's
+``shift`` joins them where it has one."""
 
 
 def sweep(env_id: str, variant: str, seeds: int) -> list[RunSpec]:
@@ -42,6 +47,7 @@ def sweep(env_id: str, variant: str, seeds: int) -> list[RunSpec]:
     rollouts = 2 * ars.directions
     iterations = -(-2 * ARS_TABLE_1[env_id].ars_episodes // rollouts)
     settings = json.dumps(ars.settings())
+    options = {**OPTIONS[variant], **({"shift": ars.shift} if ars.shift else {})}
     return [
         RunSpec(
             task=f"gym-state:{env_id}",
@@ -52,7 +58,7 @@ def sweep(env_id: str, variant: str, seeds: int) -> list[RunSpec]:
             rollouts=rollouts,
             keep=1,
             settings=settings,
-            task_options=OPTIONS[variant],
+            task_options=json.dumps(options) if options else "",
         )
         for seed in range(seeds)
     ]

@@ -91,27 +91,30 @@ class ARSHyperparameters:
     """N"""
     top: int
     """b, the best directions used"""
+    shift: float = 0.0
+    """subtracted from every step's reward in training (the gymnasium task's ``shift``): the
+    survival bonus, 1 on Hopper, Walker2d and Ant"""
 
     def settings(self) -> dict[str, float | int]:
         """The ARS settings ([`ARSConfig`][groupps.algorithms.ars.ARSConfig]) besides the population 2N."""
         return {"noise": self.noise, "step_size": self.step_size, "top": self.top}
 
     def population(self) -> Population:
-        """ARS's population 2N and these settings, for an experiment's methods."""
-        return Population(rollouts=2 * self.directions, settings=json.dumps(self.settings()))
+        """ARS's population 2N, these settings and its shift, for an experiment's methods."""
+        options = json.dumps({"shift": self.shift}) if self.shift else ""
+        return Population(2 * self.directions, json.dumps(self.settings()), options)
 
 
 ARS_HYPERPARAMETERS: dict[str, ARSHyperparameters] = {
     "Swimmer-v5": ARSHyperparameters(step_size=0.02, noise=0.01, directions=1, top=1),
-    "Hopper-v5": ARSHyperparameters(step_size=0.01, noise=0.025, directions=8, top=4),
+    "Hopper-v5": ARSHyperparameters(step_size=0.01, noise=0.025, directions=8, top=4, shift=1.0),
     "HalfCheetah-v5": ARSHyperparameters(step_size=0.02, noise=0.03, directions=32, top=4),
-    "Walker2d-v5": ARSHyperparameters(step_size=0.03, noise=0.025, directions=40, top=30),
-    "Ant-v5": ARSHyperparameters(step_size=0.015, noise=0.025, directions=60, top=20),
+    "Walker2d-v5": ARSHyperparameters(step_size=0.03, noise=0.025, directions=40, top=30, shift=1.0),
+    "Ant-v5": ARSHyperparameters(step_size=0.015, noise=0.025, directions=60, top=20, shift=1.0),
 }
 """ARS V2-t's hyperparameters per environment, from the appendix of Mania, Guy & Recht (arXiv:1803.07055,
-the table of the hyperparameters behind Table 1), for the v1 environments. ARS also subtracts the
-survival bonus from every step's reward in training on Hopper, Walker2d and Ant (its ``shift``);
-groupps's gymnasium task hands the optimiser whole-episode returns, and does not."""
+the table of the hyperparameters behind Table 1), for the v1 environments, with the survival bonus
+subtracted from every step's reward in training on Hopper, Walker2d and Ant (their ``shift``)."""
 
 
 ARS_KEY: MethodKey = ("ars", NO_GROUPING)

@@ -48,8 +48,9 @@ class Experiment:
     illustrate: Callable[[Path, Sequence[Mapping[str, Any]]], list[Path]] | None = None
     """Draws extra pictures from the output folder and the result rows, after the runs."""
     populations: Mapping[MethodKey, Population] = field(default_factory=dict)
-    """Methods that run with a population and settings of their own (ARS with its paper's
-    hyperparameters): they get as many iterations as give them the others' training rollouts."""
+    """Methods that run with a population, settings and task options of their own (ARS with its
+    paper's hyperparameters): they get as many iterations as give them the others' training
+    rollouts."""
 
 
 @dataclass(frozen=True)
@@ -59,6 +60,9 @@ class Population:
     rollouts: int
     settings: str = ""
     """As [`RunSpec.settings`][groupps.experiments.spec.RunSpec.settings]: a JSON object."""
+    task_options: str = ""
+    """As [`RunSpec.task_options`][groupps.experiments.spec.RunSpec.task_options], for this method's
+    runs alone (ARS's reward shift)."""
 
     def iterations(self, iterations: int, rollouts: int) -> int:
         """The iterations that give at least the training rollouts of ``iterations`` updates of
@@ -169,6 +173,7 @@ def specs(exp: Experiment, *, seeds: int, iterations: int, profile: str) -> list
                     profile=profile_for(profile, algorithm),
                     reuse=exp.reuse if reuses_samples(algorithm) else 0,
                     settings="" if own is None else own.settings,
+                    task_options="" if own is None else own.task_options,
                 )
             )
     return runs
