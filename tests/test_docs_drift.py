@@ -81,5 +81,6 @@ def test_the_valley_pages_ablation_tables_are_the_results_files():
         "ablation-progress-valley-36-valley-72-angles.md",
         "ablation-progress-300-valley-36-valley-72-angles.md",
         "valley-oracle.md",
+        "valley-information.md",
     ):
         assert (ROOT / "benchmarks" / "results" / name).read_text().strip() in page, name
