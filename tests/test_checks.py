@@ -1,10 +1,10 @@
-"""Checks of scalar settings: integers and positive numbers, NumPy's included, and the error that
-names the setting."""
+"""Checks of scalar settings: integers, positive and finite numbers, NumPy's included, and the error
+that names the setting."""
 
 import numpy as np
 import pytest
 
-from groupps.checks import check_choice, check_integer, check_positive
+from groupps.checks import check_choice, check_finite, check_integer, check_positive
 
 
 def test_integers_of_python_and_numpy_pass_and_others_are_named():
@@ -22,6 +22,14 @@ def test_positive_numbers_pass_and_others_are_named():
     for value in (0.0, -1.0, np.nan, np.inf, True, "1"):
         with pytest.raises(ValueError, match="variance must be finite and > 0, got"):
             check_positive("variance", value)
+
+
+def test_finite_numbers_pass_and_others_are_named():
+    for value in (0, -2.5, np.float64(-1e300), np.int64(-4)):
+        check_finite("shift", value)
+    for value in (np.nan, np.inf, -np.inf, True, "1", None):
+        with pytest.raises(ValueError, match="shift must be a finite number, got"):
+            check_finite("shift", value)
 
 
 def test_a_choice_names_the_choices():

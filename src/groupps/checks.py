@@ -25,6 +25,12 @@ def check_positive(name: str, value: Any) -> None:
         raise ValueError(f"{name} must be finite and > 0, got {value}")
 
 
+def check_finite(name: str, value: Any) -> None:
+    """``ValueError`` unless ``value`` is a finite number."""
+    if not (_is_number(value) and math.isfinite(value)):
+        raise ValueError(f"{name} must be a finite number, got {value!r}")
+
+
 def check_choice(name: str, value: Any, choices: Sequence[str]) -> None:
     """``ValueError`` unless ``value`` is one of ``choices``."""
     if value not in choices:

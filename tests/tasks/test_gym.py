@@ -144,6 +144,8 @@ def test_bad_task_options_are_refused_by_name():
         make_task("gym:Pendulum-v1", {"seed": 1})  # the run seeds the task
     with pytest.raises(ValueError, match="cannot make gymnasium environment 'Pendulum-v1'"):
         make_task("gym:Pendulum-v1", {"env_options": {"no_such_argument": 1}})
+    with pytest.raises(ValueError, match=r"env_options must be a dict of gymnasium\.make.s keyword"):
+        make_task("gym:Pendulum-v1", {"env_options": [1]})
     with pytest.raises(ValueError, match="normalise applies to state features only"):
         make_task("gym:Pendulum-v1", {"normalise": True})
     with pytest.raises(ValueError, match="unknown option 'n_link' of task 'bimanual'"):

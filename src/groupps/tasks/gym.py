@@ -41,7 +41,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from groupps.arrays import as_controllers
-from groupps.checks import check_integer
+from groupps.checks import check_finite, check_integer
 from groupps.features import gaussian_time_features
 from groupps.grouping import Grouping
 from groupps.state import StateReader
@@ -151,8 +151,14 @@ def _warn_from_mujoco(message: str) -> None:
 
 def _make_environment(env_id: str, env_options: dict[str, Any] | None = None) -> Any:
     """``gymnasium.make(env_id, **env_options)``, with MuJoCo's warnings turned into
-    `MujocoWarning` unless the process has set its own MuJoCo warning handler."""
+    `MujocoWarning` unless the process has set its own MuJoCo warning handler; ``ValueError`` for
+    options that are not a dict."""
     import gymnasium
+
+    if env_options is not None and not isinstance(env_options, dict):
+        raise ValueError(
+            f"env_options must be a dict of gymnasium.make's keyword arguments, got {env_options!r}"
+        )
 
     try:
         import mujoco
@@ -271,10 +277,6 @@ class GymTask(Task):
             raise ValueError('the gym task needs gymnasium: pip install "groupps[mujoco]"') from None
         if features not in ("time", "state"):
             raise ValueError(f"features must be 'time' or 'state', got {features!r}")
-        if env_options is not None and not isinstance(env_options, dict):
-            raise ValueError(
-                f"env_options must be a dict of gymnasium.make's keyword arguments, got {env_options!r}"
-            )
         try:
             self.env = _make_environment(env_id, env_options)
         except (gymnasium.error.Error, TypeError) as error:
@@ -300,8 +302,7 @@ class GymTask(Task):
         if not isinstance(bias, bool):
             raise ValueError(f"bias must be True or False, got {bias!r}")
         self.bias = bias
-        if not (isinstance(shift, int | float) and not isinstance(shift, bool) and np.isfinite(shift)):
-            raise ValueError(f"shift must be a finite number, got {shift!r}")
+        check_finite("shift", shift)
         self.shift = float(shift)
         if self.state_features:
             n = self._set_up_observations(normalise) + int(bias)  # the observation (and a bias)
