@@ -47,7 +47,7 @@ def sweep(env_id: str, variant: str, seeds: int) -> list[RunSpec]:
     rollouts = 2 * ars.directions
     iterations = -(-2 * ARS_TABLE_1[env_id].ars_episodes // rollouts)
     settings = json.dumps(ars.settings())
-    options = {**OPTIONS[variant], **({"shift": ars.shift} if ars.shift else {})}
+    options = {**OPTIONS[variant], **ars.task_options()}
     return [
         RunSpec(
             task=f"gym-state:{env_id}",

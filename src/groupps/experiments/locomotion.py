@@ -99,10 +99,16 @@ class ARSHyperparameters:
         """The ARS settings ([`ARSConfig`][groupps.algorithms.ars.ARSConfig]) besides the population 2N."""
         return {"noise": self.noise, "step_size": self.step_size, "top": self.top}
 
+    def task_options(self) -> dict[str, float]:
+        """The gymnasium task's options ARS trains with: its ``shift``, where it has one."""
+        return {"shift": self.shift} if self.shift else {}
+
     def population(self) -> Population:
-        """ARS's population 2N, these settings and its shift, for an experiment's methods."""
-        options = json.dumps({"shift": self.shift}) if self.shift else ""
-        return Population(2 * self.directions, json.dumps(self.settings()), options)
+        """ARS's population 2N, these settings and its task options, for an experiment's methods."""
+        options = self.task_options()
+        return Population(
+            2 * self.directions, json.dumps(self.settings()), json.dumps(options) if options else ""
+        )
 
 
 ARS_HYPERPARAMETERS: dict[str, ARSHyperparameters] = {
