@@ -8,11 +8,15 @@ no cost to ``valley-72``). Every iteration, its mirrored pairs ``M +- y_j`` give
 the cost's descent direction that no quadratic term disturbs, ``-sum_j (f(M + y_j) - f(M - y_j))
 y_j`` (on a quadratic cost ``f(M + y) - f(M - y) = 2 g . y``), and the mean moves by a shift. Both
 are summed over the iterations. Since K\\* = W\\* C\\* lies in the valley, the gradient's columns lie
-in span(W\\*), and the top two left singular vectors of either sum estimate it. At iterations 10, 25,
-50 and the last, the largest principal angle to span(W\\*) of the pairs' sum, of the shifts' sum
-and of W. Rows go to ``benchmarks/results/valley-information.csv``, medians per task to
-``valley-information.md``, with the iterations an estimator of fixed direction would need for 20
-degrees (`fixed_direction_iterations`).
+in span(W\\*), and the top two left singular vectors of either sum estimate it. The same pairs'
+sums ``f(M + y_j) + f(M - y_j)`` carry no gradient but the curvature
+(`groupps.algorithms.pair_curvature`): each iteration's estimate, at unit norm, is summed, and the
+eigenvectors of its two lowest eigenvalues, the flattest directions, estimate span(W\\*) too. At
+iterations 10, 25, 50 and the last, the largest principal angle to span(W\\*) of the pairs' sum, of
+the shifts' sum, of the curvature's sum and of W. Rows go to
+``benchmarks/results/valley-information.csv``, medians per task to ``valley-information.md``, with
+the iterations an estimator of fixed direction would need for 20 degrees
+(`fixed_direction_iterations`).
 """
 
 from __future__ import annotations
@@ -23,6 +27,7 @@ import numpy as np
 from progress_pool import run_jobs, sweep_parser
 
 from groupps.algorithms import make_optimizer
+from groupps.algorithms.pair_curvature import curvature_estimate
 from groupps.experiments import store
 from groupps.experiments.backends import one_blas_thread
 from groupps.tasks import make_task
@@ -34,7 +39,7 @@ RESULTS = Path(__file__).parent / "results"
 TASKS = ("valley-36", "valley-72", "valley-144")
 AT = (10, 25, 50)
 """The iterations reported besides the last."""
-ESTIMATES = ("pairs", "shifts", "W")
+ESTIMATES = ("pairs", "shifts", "curvature", "W")
 
 
 def fixed_direction_iterations(
@@ -62,6 +67,12 @@ def top_subspace_angle(task: ValleyTask, total: np.ndarray) -> float:
     )
 
 
+def flattest_subspace_angle(task: ValleyTask, curvature: np.ndarray) -> float:
+    """The largest principal angle (degrees) between span(W*) and the eigenvectors of the two
+    lowest eigenvalues of a (D, D) curvature estimate."""
+    return float(subspace_angles_deg(task.synergies, np.linalg.eigh(curvature)[1][:, :2]).max())
+
+
 def one_run(job: tuple[str, int, int]) -> list[dict[str, object]]:
     """One seed: the three estimates' angles at the reported iterations."""
     name, seed, iterations = job
@@ -74,8 +85,11 @@ def one_run(job: tuple[str, int, int]) -> list[dict[str, object]]:
             exploration_scale=task.exploration_scale, population_size=POPULATION_SIZE, path_rate=0.03,
         )  # fmt: skip
         pairs_sum, shifts_sum = np.zeros(opt.shape), np.zeros(opt.shape)
+        curvature_sum = np.zeros((task.action_dim, task.action_dim))
+        metric, group_of = task.features.T @ task.features, task.groupings["true"].group_of
         for iteration in range(1, iterations + 1):
             before = opt.mean
+            covariance = opt.w @ opt.w.T + np.diag(1.0 / opt.tau[group_of])  # up to sigma^2
             k = opt.ask()
             returns = task.returns(k)
             half = (k.shape[0] + 1) // 2
@@ -83,12 +97,16 @@ def one_run(job: tuple[str, int, int]) -> list[dict[str, object]]:
             cost = -np.log(returns)
             difference = cost[: k.shape[0] - half] - cost[half:]
             pairs_sum -= np.tensordot(difference, steps, axes=1) / np.mean(np.sum(steps**2, axis=(1, 2)))
+            curvature = curvature_estimate(cost[: k.shape[0] - half] + cost[half:], steps, metric, covariance)
+            if curvature is not None:
+                curvature_sum += curvature / np.linalg.norm(curvature)
             opt.tell(k, returns)
             shifts_sum += opt.mean - before
             if iteration in AT or iteration == iterations:
                 angles = {
                     "pairs": top_subspace_angle(task, pairs_sum),
                     "shifts": top_subspace_angle(task, shifts_sum),
+                    "curvature": flattest_subspace_angle(task, curvature_sum),
                     "W": float(subspace_angles_deg(task.synergies, opt.w).max()),
                 }
                 rows += [
@@ -108,6 +126,7 @@ def main() -> None:
     labels = {
         "pairs": "the pairs' gradient, summed",
         "shifts": "the mean's shifts, summed",
+        "curvature": "the pairs' curvature, summed",
         "W": "GrouPS's W",
     }
     lines = [
