@@ -226,44 +226,55 @@ def run_outcome(rows: Sequence[dict[str, Any]], threshold: float) -> RunOutcome:
     return RunOutcome(returns[-1], max(returns[1:]), episodes_to_threshold(rows, threshold))
 
 
+def summary_row(
+    env_id: str, key: MethodKey, label: str, runs: Sequence[Sequence[dict[str, Any]]]
+) -> dict[str, Any]:
+    """The summary row (see the module's docstring) of one method's runs on ``env_id``: ``runs``
+    holds each seed's rows of ``results.csv`` or of a run's ``metrics.csv``, in iteration order
+    (row 0 before any update), seeds in order."""
+    bench = ARS_TABLE_1[env_id]
+    outcomes = [run_outcome(run, bench.threshold) for run in runs]
+    finals = np.array([o.final_return for o in outcomes])
+    best = np.array([o.best_return for o in outcomes])
+    reached = [o.episodes_to_threshold for o in outcomes]
+    hits = [n for n in reached if n is not None]
+    return {
+        "environment": env_id,
+        "method": label,
+        "algorithm": key[0],
+        "grouping": key[1],
+        "seeds": len(runs),
+        "episodes": int(runs[0][-1]["rollouts"]),
+        "final_return_mean": float(finals.mean()),
+        "final_return_std": float(finals.std()),
+        "best_return_mean": float(best.mean()),
+        "threshold": bench.threshold,
+        "seeds_reaching": len(hits),
+        "median_episodes_to_threshold": float(np.median(hits)) if hits else "",
+        "episodes_to_threshold": " ".join("-" if n is None else str(n) for n in reached),
+        "ars_v2t_episodes_v1_env": bench.ars_episodes,
+    }
+
+
 def _method_rows(
     env_id: str, exp: Experiment, results: Sequence[dict[str, Any]], seeds: int
 ) -> list[dict[str, Any]]:
-    """The summary rows of one environment (see the module's docstring)."""
-    bench = ARS_TABLE_1[env_id]
-    rows = []
-    for key, label in exp.methods:
-        runs = [
-            sorted(
-                (r for r in results if (r["algorithm"], r["grouping"]) == key and int(r["seed"]) == seed),
-                key=lambda r: int(r["iteration"]),
-            )
-            for seed in range(seeds)
-        ]
-        outcomes = [run_outcome(run, bench.threshold) for run in runs]
-        finals = np.array([o.final_return for o in outcomes])
-        best = np.array([o.best_return for o in outcomes])
-        reached = [o.episodes_to_threshold for o in outcomes]
-        hits = [n for n in reached if n is not None]
-        rows.append(
-            {
-                "environment": env_id,
-                "method": label,
-                "algorithm": key[0],
-                "grouping": key[1],
-                "seeds": seeds,
-                "episodes": int(runs[0][-1]["rollouts"]),
-                "final_return_mean": float(finals.mean()),
-                "final_return_std": float(finals.std()),
-                "best_return_mean": float(best.mean()),
-                "threshold": bench.threshold,
-                "seeds_reaching": len(hits),
-                "median_episodes_to_threshold": float(np.median(hits)) if hits else "",
-                "episodes_to_threshold": " ".join("-" if n is None else str(n) for n in reached),
-                "ars_v2t_episodes_v1_env": bench.ars_episodes,
-            }
+    """The summary rows of one environment, one per method of ``exp``."""
+    return [
+        summary_row(
+            env_id,
+            key,
+            label,
+            [
+                sorted(
+                    (r for r in results if (r["algorithm"], r["grouping"]) == key and int(r["seed"]) == seed),
+                    key=lambda r: int(r["iteration"]),
+                )
+                for seed in range(seeds)
+            ],
         )
-    return rows
+        for key, label in exp.methods
+    ]
 
 
 def locomotion(

@@ -1,0 +1,74 @@
+"""GrouPS and the CMA-ES family trained on Hopper-v5 with the survival bonus subtracted (the
+task's ``shift``, which ARS trains with), beside the locomotion study's methods at ARS's budget
+(run on demand): does the bonus limit them?
+
+The runs are sweeps of ``groupps run``, one method each, and the study's summary:
+
+    groupps run --task gym-state:Hopper-v5 --task-option shift=1 --iterations 66 --seeds 5 \\
+        --algorithm A --out runs/hopper-shift/A          # A = groups, cmaes, sepcma
+    python benchmarks/hopper_shift.py --runs runs/hopper-shift/* \\
+        --study benchmarks/results/locomotion-ars-budgets-summary.csv
+
+Each sweep's runs are summarised as the study summarises a method (`summary_row`: the final and
+best return of the mean policy on the environment's own return, the seeds reaching ARS's threshold
+of 3120 and their episodes) and written with the study's Hopper-v5 rows to
+``benchmarks/results/hopper-shift-summary.csv``; ``python scripts/summary_table.py`` renders it
+as the study's table (``hopper-shift.md``).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+from groupps.experiments import store
+from groupps.experiments.locomotion import methods, summary_row
+
+RESULTS = Path(__file__).parent / "results"
+ENVIRONMENT = "Hopper-v5"
+
+
+def sweep_runs(folder: Path) -> tuple[tuple[str, str], list[list[dict[str, str]]]]:
+    """The (algorithm, grouping) of a sweep of one method on Hopper-v5 with the shift and its
+    finished runs' rows (each run's ``metrics.csv``, seeds in order); ``ValueError`` if a run
+    is of another task, another method or without the shift."""
+    runs, keys = [], set()
+    for run in sorted(
+        folder.glob("runs/*"), key=lambda r: json.loads((r / "config.json").read_text())["seed"]
+    ):
+        config = json.loads((run / "config.json").read_text())
+        if config["task"] != f"gym-state:{ENVIRONMENT}" or json.loads(config["task_options"] or "{}") != {
+            "shift": 1
+        }:
+            raise ValueError(f"{run} is not a run on {ENVIRONMENT} with shift=1: {config}")
+        keys.add((config["algorithm"], config["grouping"]))
+        if (run / "metrics.csv").exists():  # a run still going has none yet
+            runs.append(store.read_csv(run / "metrics.csv"))
+    if len(keys) != 1 or not runs:
+        raise ValueError(f"{folder} must hold finished runs of one method, got {sorted(keys)}")
+    return keys.pop(), runs
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument(
+        "--runs",
+        type=Path,
+        nargs="+",
+        required=True,
+        help="sweeps with the shift, one method each",
+    )
+    parser.add_argument("--study", type=Path, required=True, help="the locomotion study's summary.csv")
+    args = parser.parse_args()
+    rows = [row for row in store.read_csv(args.study) if row["environment"] == ENVIRONMENT]
+    for folder in args.runs:
+        key, runs = sweep_runs(folder)
+        rows.append(summary_row(ENVIRONMENT, key, f"{dict(methods(ENVIRONMENT))[key]}, with the shift", runs))
+    RESULTS.mkdir(exist_ok=True)
+    store.write_csv(RESULTS / "hopper-shift-summary.csv", rows, list(rows[0]))
+    print(f"wrote {RESULTS / 'hopper-shift-summary.csv'}")
+
+
+if __name__ == "__main__":
+    main()
