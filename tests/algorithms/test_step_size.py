@@ -118,15 +118,19 @@ def test_the_paper_classic_and_unmirrored_profiles_give_the_numbers_they_gave_be
     """Five updates on the Fig. 4 task, seed 7: the values the code gave before rank weights and step
     sizes existed (GrouPS's computed with the commit before them, cf5e2d6; PePPEr's with 0.3.0, when
     ``classic`` was ``default``), ``unmirrored``'s when it was the default (1a6effd) and the
-    default's when mirrored sampling joined it (fc84bc3), to the last bit."""
+    default's when mirrored sampling joined it (fc84bc3), to the last bit on the machine that
+    computed them. Other CPUs change the last bits (OpenBLAS picks its kernels by instruction set,
+    numba compiles the VB kernels for the host: 4e-11 relative after five updates on an AMD EPYC
+    without AVX-512), so they are compared at 1e-9, far below what any change of the algorithm
+    moves."""
     task = BimanualReaching()
     profiles = {GrouPS: profile, PePPEr: pepper.PROFILES.__getitem__}[method]
     opt = method(task.features, task.groupings[grouping], profiles(name), seed=7)
     for _ in range(5):
         k = opt.ask()
         opt.tell(k, task.returns(k))
-    assert float(np.sum(opt.mean)) == expected_sum
-    assert task.evaluate(opt.mean)["summed_distance"] == expected_distance
+    assert float(np.sum(opt.mean)) == pytest.approx(expected_sum, rel=1e-9)
+    assert task.evaluate(opt.mean)["summed_distance"] == pytest.approx(expected_distance, rel=1e-9)
 
 
 def test_bad_exploration_settings():
