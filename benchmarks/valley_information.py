@@ -10,8 +10,10 @@ y_j`` (on a quadratic cost ``f(M + y) - f(M - y) = 2 g . y``), and the mean move
 are summed over the iterations. Since K\\* = W\\* C\\* lies in the valley, the gradient's columns lie
 in span(W\\*), and the top two left singular vectors of either sum estimate it. The same pairs'
 sums ``f(M + y_j) + f(M - y_j)`` carry no gradient but the curvature
-(`groupps.algorithms.pair_curvature`): each iteration's estimate, at unit norm, is summed, and the
-eigenvectors of its two lowest eigenvalues, the flattest directions, estimate span(W\\*) too. At
+(`groupps.algorithms.pair_curvature`): the iterations' estimates are summed, each weighed by the
+inverse square of its noise (`PairCurvature`, as GrouPS's ``flat_share`` sums them, here without
+feeding them back), and the eigenvectors of the two lowest eigenvalues, the flattest directions,
+estimate span(W\\*) too. At
 iterations 10, 25, 50 and the last, the largest principal angle to span(W\\*) of the pairs' sum, of
 the shifts' sum, of the curvature's sum and of W. Rows go to
 ``benchmarks/results/valley-information.csv``, medians per task to ``valley-information.md``, with
@@ -27,7 +29,7 @@ import numpy as np
 from progress_pool import run_jobs, sweep_parser
 
 from groupps.algorithms import make_optimizer
-from groupps.algorithms.pair_curvature import curvature_estimate
+from groupps.algorithms.pair_curvature import PairCurvature
 from groupps.experiments import store
 from groupps.experiments.backends import one_blas_thread
 from groupps.tasks import make_task
@@ -85,7 +87,7 @@ def one_run(job: tuple[str, int, int]) -> list[dict[str, object]]:
             exploration_scale=task.exploration_scale, population_size=POPULATION_SIZE, path_rate=0.03,
         )  # fmt: skip
         pairs_sum, shifts_sum = np.zeros(opt.shape), np.zeros(opt.shape)
-        curvature_sum = np.zeros((task.action_dim, task.action_dim))
+        curvature = PairCurvature.empty(task.action_dim)
         metric, group_of = task.features.T @ task.features, task.groupings["true"].group_of
         for iteration in range(1, iterations + 1):
             before = opt.mean
@@ -97,16 +99,15 @@ def one_run(job: tuple[str, int, int]) -> list[dict[str, object]]:
             cost = -np.log(returns)
             difference = cost[: k.shape[0] - half] - cost[half:]
             pairs_sum -= np.tensordot(difference, steps, axes=1) / np.mean(np.sum(steps**2, axis=(1, 2)))
-            curvature = curvature_estimate(cost[: k.shape[0] - half] + cost[half:], steps, metric, covariance)
-            if curvature is not None:
-                curvature_sum += curvature / np.linalg.norm(curvature)
+            sums = cost[: k.shape[0] - half] + cost[half:]
+            curvature.observe(sums, steps, metric, covariance)
             opt.tell(k, returns)
             shifts_sum += opt.mean - before
             if iteration in AT or iteration == iterations:
                 angles = {
                     "pairs": top_subspace_angle(task, pairs_sum),
                     "shifts": top_subspace_angle(task, shifts_sum),
-                    "curvature": flattest_subspace_angle(task, curvature_sum),
+                    "curvature": flattest_subspace_angle(task, curvature.total),
                     "W": float(subspace_angles_deg(task.synergies, opt.w).max()),
                 }
                 rows += [

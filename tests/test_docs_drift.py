@@ -85,5 +85,6 @@ def test_the_valley_pages_ablation_tables_are_the_results_files():
         "ablation-progress-300-valley-36-valley-72-angles.md",
         "valley-oracle.md",
         "valley-information.md",
+        "flat-share.md",
     ):
         assert (ROOT / "benchmarks" / "results" / name).read_text().strip() in page, name

@@ -1,10 +1,11 @@
-"""A small problem with a known optimum, shared by the optimisers' tests."""
+"""A small problem with a known optimum, and a run on the valley, shared by the optimisers' tests."""
 
 import numpy as np
 
 from groupps import GrouPS
 from groupps.algorithms.groups import profile
 from groupps.features import gaussian_time_features
+from groupps.tasks.valley import ValleyTask
 
 PHI = gaussian_time_features(15, np.linspace(0, 16, 5), 3.0)  # (T=15, p=5)
 TARGET = np.array([[1.0, -0.5, 0.3, 0.8, -1.0], [0.2, 0.4, -0.6, 0.0, 0.5], [-0.7, 0.1, 0.9, -0.3, 0.2]])
@@ -31,3 +32,15 @@ def run_step_size(returns_of, iterations, profile_name, step_size, **settings):
         opt.tell(k, returns_of(k))
         sigmas.append(opt.sigma)
     return opt, np.array(sigmas)
+
+
+def run_on_valley(profile_name, iterations, condition=30.0, **settings):
+    """GrouPS on `valley-36` (at ``condition``) with the true groups, seed 1, at a profile with
+    ``settings`` replacing its own, run for ``iterations``; returns the task and the optimiser."""
+    task = ValleyTask(condition=condition)
+    config = profile(profile_name).replace(**settings).scaled_exploration(task.exploration_scale)
+    opt = GrouPS(task.features, task.groupings["true"], config, seed=1)
+    for _ in range(iterations):
+        k = opt.ask()
+        opt.tell(k, task.returns(k))
+    return task, opt

@@ -90,6 +90,20 @@ def test_forgetting_the_sums_forgets_every_steps_weight():
     np.testing.assert_allclose(rescaled.step_moment(), memory.moment * 10.0 / memory.weighted_steps)
 
 
+def test_stand_ins_replace_their_shares_of_the_steps_moment():
+    """With the path's and the flat directions' moments at shares 0.2 and 0.1, an iteration adds
+    0.7 times the steps' moment and 0.2 and 0.1 times theirs, and the steps' count as it is."""
+    k, weights = steps(4)
+    data = vb.GFAData.from_controllers(k, PHI, weights, GROUPS)
+    rng = np.random.default_rng(8)
+    path, flat = ((lambda a: a @ a.T)(rng.standard_normal((D, D))) for _ in range(2))
+    memory, plain = StepMemory.empty(0.3, D), StepMemory.empty(0.3, D)
+    memory.remember(data, [(path, 0.2), (flat, 0.1)])
+    plain.remember(data)
+    np.testing.assert_allclose(memory.moment, 0.3 * (0.7 * data.step_moment() + 0.2 * path + 0.1 * flat))
+    assert memory.weighted_steps == plain.weighted_steps
+
+
 def round_trip(memory):
     data, arrays = pack(memory.state())
     return StateReader(unpack(data, arrays), "memory")

@@ -1,10 +1,23 @@
 """The cost's curvature over the joints from mirrored pairs: against a quadratic written out in the
-full D p space, by Monte Carlo, and on the two landscapes it must tell apart."""
+full D p space, by Monte Carlo, on the two landscapes it must tell apart, and in GrouPS's
+exploration (``flat_share``)."""
 
 import numpy as np
 import pytest
 
-from groupps.algorithms.pair_curvature import MINIMUM_PAIRS, curvature_estimate
+from groupps import GrouPS
+from groupps.algorithms.groups import GrouPSConfig
+from groupps.algorithms.pair_curvature import (
+    FLAT_RATIO_CAP,
+    MINIMUM_PAIRS,
+    PairCurvature,
+    curvature_estimate,
+)
+from groupps.algorithms.progress_path import EVIDENCE_RATE, FULL_SHARE_RATIO, NO_SHARE_RATIO
+from groupps.state import StateReader
+from groupps.tasks.synergy import subspace_angles_deg
+
+from . import problems
 
 D, P = 5, 3
 RNG = np.random.default_rng(7)
@@ -27,37 +40,81 @@ def draw_steps(pairs, covariance=COVARIANCE):
     return np.linalg.cholesky(covariance) @ RNG.standard_normal((pairs, D, P))
 
 
-def traceless(matrix):
-    return matrix - np.trace(matrix) / matrix.shape[0] * np.eye(matrix.shape[0])
-
-
-def test_many_pairs_estimate_the_curvature_up_to_a_multiple_of_the_identity():
-    """By Monte Carlo: E = 2 tr(C^2) (2 A - b I) for the sums 2 f(M) + 2 tr(A S) (module
-    docstring); compared on the traceless parts, which b does not touch."""
+def test_many_pairs_estimate_the_curvature():
+    """By Monte Carlo: the sums 2 f(M) + tr(2 A S) give 2 A, its isotropic part (the regression's
+    slope) included."""
     a = (lambda m: m @ m.T)(RNG.standard_normal((D, D)))
     steps = draw_steps(200_000)
     estimate = curvature_estimate(pair_sums(steps, a), steps, METRIC, COVARIANCE)
     assert estimate is not None
-    expected = traceless(2 * np.trace(METRIC @ METRIC) * 2 * a)
-    error = np.linalg.norm(traceless(estimate) - expected) / np.linalg.norm(expected)
+    error = np.linalg.norm(estimate.hessian - 2 * a) / np.linalg.norm(2 * a)
     assert error < 0.05
 
 
-def test_the_flat_directions_of_a_valley_are_the_lowest_eigenvectors():
-    """A valley 30 times steeper off a 2-dimensional span: 40 pairs (one iteration of the valley
-    tasks' population) already put the two lowest eigenvectors near it, summed over 20
-    iterations within 10 degrees."""
+def valley(condition=30.0):
+    """A valley over a random 2-dimensional span: ``P + condition (I - P)``, and the span."""
     span = np.linalg.qr(RNG.standard_normal((D, 2)))[0]
-    projector = span @ span.T
-    a = projector + 30 * (np.eye(D) - projector)
-    total = np.zeros((D, D))
-    for _ in range(20):
+    return span @ span.T + condition * (np.eye(D) - span @ span.T), span
+
+
+def largest_angle(span, vectors):
+    return np.degrees(np.arccos(np.linalg.svd(span.T @ np.linalg.qr(vectors)[0], compute_uv=False).min()))
+
+
+def test_the_flat_directions_of_a_valley_are_found_and_widened():
+    """A valley 30 times steeper off a 2-dimensional span, 40 pairs an iteration: summed over 50
+    iterations the two lowest eigenvectors are within 10 degrees of the
+    span, and the flat moment puts most of its trace there."""
+    a, span = valley()
+    curvature = PairCurvature.empty(D)
+    assert curvature.flat_moment() is None
+    for _ in range(50):
         steps = draw_steps(40)
-        estimate = curvature_estimate(pair_sums(steps, a), steps, METRIC, COVARIANCE)
-        total += estimate / np.linalg.norm(estimate)
-    lowest = np.linalg.eigh(total)[1][:, :2]
-    cosines = np.linalg.svd(span.T @ lowest, compute_uv=False)
-    assert np.degrees(np.arccos(cosines.min())) < 10
+        curvature.observe(pair_sums(steps, a), steps, METRIC, COVARIANCE)
+    assert largest_angle(span, np.linalg.eigh(curvature.total)[1][:, :2]) < 10
+    moment = curvature.flat_moment()
+    assert np.trace(moment) == pytest.approx(1.0)
+    assert np.linalg.eigvalsh(moment).min() > -1e-12
+    assert np.trace(span.T @ moment @ span) > 0.9
+
+
+def test_the_flat_moment_weighs_each_direction_by_its_flatness():
+    """Eigenvalues 1, 2, 4, 4, 4 (mean 3): gains 2, 0.5 and none; with -1 in place of 1 (only
+    noise curves a convex cost negatively), the capped ratio."""
+    basis = np.linalg.qr(RNG.standard_normal((D, D)))[0]
+    moment = with_total(basis @ np.diag([1.0, 2, 4, 4, 4]) @ basis.T).flat_moment()
+    np.testing.assert_allclose(basis.T @ moment @ basis, np.diag([0.8, 0.2, 0, 0, 0]), atol=1e-12)
+    eigenvalues = np.array([-1.0, 2, 5, 5, 4])
+    gains = np.array([FLAT_RATIO_CAP - 1, 0.5, 0, 0, 0])
+    moment = with_total(basis @ np.diag(eigenvalues) @ basis.T).flat_moment()
+    np.testing.assert_allclose(basis.T @ moment @ basis, np.diag(gains / gains.sum()), atol=1e-12)
+    assert with_total(3 * np.eye(D)).flat_moment() is None  # nothing flatter than average
+    assert with_total(-np.eye(D)).flat_moment() is None
+
+
+def with_total(total):
+    curvature = PairCurvature.empty(D)
+    curvature.total = total
+    return curvature
+
+
+def test_the_share_is_earned_where_the_next_pairs_confirm_the_flat_directions():
+    """A flat moment along a 2-dimensional span, then 40 iterations of pairs: on the valley along
+    that span it keeps the whole share; on a bowl (A = 3 I, no estimate to add) it loses what the
+    curvature ratio of 1 gives, as the path does."""
+    a, _ = valley()
+    kept, lost = with_total(a), with_total(a)
+    for _ in range(40):
+        steps = draw_steps(15)
+        kept.observe(pair_sums(steps, a), steps, METRIC, COVARIANCE)
+        lost.observe(pair_sums(steps, 3 * np.eye(D)), steps, METRIC, COVARIANCE)
+    assert kept.share(0.3) == pytest.approx(0.3)
+    e = 1 - (1 - EVIDENCE_RATE) ** 40
+    assert lost.evidence.curvature_ratio == pytest.approx(1.0)
+    assert lost.share(0.3) == pytest.approx(
+        0.3 * (1 - e) + 0.3 * e * (NO_SHARE_RATIO - 1) / (NO_SHARE_RATIO - FULL_SHARE_RATIO)
+    )
+    np.testing.assert_array_equal(lost.total, a)
 
 
 def test_a_bowl_that_curves_alike_everywhere_leaves_nothing_to_read():
@@ -72,16 +129,61 @@ def test_too_few_pairs_give_no_estimate():
     assert curvature_estimate(sums, steps, METRIC, COVARIANCE) is None
 
 
-@pytest.mark.parametrize("factor", [0.01, 3.0])
-def test_the_covariance_counts_only_up_to_a_positive_factor(factor):
-    steps = draw_steps(40)
-    sums = pair_sums(steps, np.diag(np.arange(1.0, D + 1)))
-    estimate = curvature_estimate(sums, steps, METRIC, COVARIANCE)
-    scaled = curvature_estimate(sums, steps, METRIC, factor * COVARIANCE)
-    np.testing.assert_allclose(scaled, estimate / factor**2, rtol=1e-10)
-
-
 def test_shapes_that_do_not_match_the_steps_are_named():
     steps = draw_steps(8)
     with pytest.raises(ValueError, match=r"covariance must have shapes .* \(5, 5\)"):
         curvature_estimate(pair_sums(steps, np.eye(D)), steps, METRIC, np.eye(D + 1))
+
+
+def run_on_valley(iterations, flat_share=0.3):
+    return problems.run_on_valley("default", iterations, flat_share=flat_share)
+
+
+def test_on_the_valley_the_pairs_find_the_synergies_and_the_flat_moment_enters_the_memory():
+    """valley-36 at the default profile: after 40 iterations the pairs' two flattest directions are
+    within 45 degrees of span(W*) (a random pair of directions in 36 dimensions is near 90); the
+    memory holds three times as much of its spread there as without the flat share (which holds
+    what an isotropic spread would, 2 / 36), and W has turned towards the valley."""
+    task, opt = run_on_valley(40)
+    flattest = np.linalg.eigh(opt._curvature.total)[1][:, :2]
+    assert subspace_angles_deg(task.synergies, flattest).max() < 45
+    _, without = run_on_valley(40, flat_share=0.0)
+    assert without._curvature is None
+
+    def along_synergies(memory):
+        span = np.linalg.qr(task.synergies)[0]
+        return np.trace(span.T @ memory.moment @ span) / np.trace(memory.moment)
+
+    assert along_synergies(opt._memory) > 3 * along_synergies(without._memory)
+    assert (
+        subspace_angles_deg(task.synergies, opt.w).max()
+        < 45
+        < 80
+        < subspace_angles_deg(task.synergies, without.w).max()
+    )
+
+
+def test_the_curvature_resumes_exactly_and_a_damaged_one_is_refused(tmp_path):
+    task, stopped = run_on_valley(5)
+    _, straight = run_on_valley(5)
+    stopped.save(tmp_path / "opt.ckpt")
+    resumed = GrouPS.load(tmp_path / "opt.ckpt")
+    for opt in (resumed, straight):
+        for _ in range(3):
+            k = opt.ask()
+            opt.tell(k, task.returns(k))
+    np.testing.assert_array_equal(resumed.mean, straight.mean)
+    np.testing.assert_array_equal(resumed._curvature.total, straight._curvature.total)
+    np.testing.assert_array_equal(resumed._curvature.evidence.normal, straight._curvature.evidence.normal)
+    assert resumed._curvature.evidence.evidence == straight._curvature.evidence.evidence > 0
+    for damage, message in (({"total": np.zeros((3, 3))}, "total"), ({"evidence": 1.0}, "evidence")):
+        state = stopped.state()
+        state["pair_curvature"] = {**state["pair_curvature"], **damage}
+        with pytest.raises(ValueError, match=message):
+            run_on_valley(0)[1].restore_state(StateReader(state, "state"))
+
+
+@pytest.mark.parametrize(("flat_share", "path_weight"), [(-0.1, 0.0), (1.0, 0.0), (0.5, 0.5), ("0.3", 0.0)])
+def test_a_flat_share_outside_what_the_memory_can_give_is_refused(flat_share, path_weight):
+    with pytest.raises(ValueError, match="flat_share must be in"):
+        GrouPSConfig(flat_share=flat_share, path_weight=path_weight)

@@ -5,16 +5,16 @@ import numpy as np
 import pytest
 
 from groupps import GrouPS
-from groupps.algorithms.groups import profile
 from groupps.algorithms.progress_path import (
     EVIDENCE_RATE,
     FULL_SHARE_RATIO,
     NO_SHARE_RATIO,
-    ProgressPath,
+    CurvatureEvidence,
     pair_regression,
 )
 from groupps.state import StateReader
-from groupps.tasks.valley import ValleyTask
+
+from . import problems
 
 D, P = 5, 3
 RNG = np.random.default_rng(3)
@@ -55,16 +55,16 @@ def test_the_regression_needs_pairs_and_a_path():
 
 
 def evidence_for(h_path, h_rest, iterations):
-    path = ProgressPath(np.zeros((D, P)), rate=0.1)
+    evidence = CurvatureEvidence(rate=0.1)
     for _ in range(iterations):
         steps = RNG.standard_normal((15, D, P))
         sums = quadratic_pair_sums(steps, h_path, h_rest)
-        path.observe(pair_regression(sums, steps, METRIC, JOINTS @ JOINTS.T))
-    return path
+        evidence.observe(pair_regression(sums, steps, METRIC, JOINTS @ JOINTS.T))
+    return evidence
 
 
 def test_the_share_follows_the_curvature_once_the_evidence_builds_up():
-    assert ProgressPath(np.zeros((D, P)), rate=0.1).share(0.2) == 0.2  # no evidence: all of it
+    assert CurvatureEvidence(rate=0.1).share(0.2) == 0.2  # no evidence: all of it
     valley, bowl = evidence_for(1.0, 30.0, 40), evidence_for(3.0, 3.0, 40)
     assert valley.curvature_ratio == pytest.approx(1 / 30)
     assert bowl.curvature_ratio == pytest.approx(1.0)
@@ -79,19 +79,13 @@ def test_the_share_follows_the_curvature_once_the_evidence_builds_up():
 
 
 def run_on_valley(condition, iterations=30):
-    task = ValleyTask(condition=condition)
-    config = profile("progress").replace(path_share="curvature").scaled_exploration(task.exploration_scale)
-    opt = GrouPS(task.features, task.groupings["true"], config, seed=1)
-    for _ in range(iterations):
-        k = opt.ask()
-        opt.tell(k, task.returns(k))
-    return task, opt
+    return problems.run_on_valley("progress", iterations, condition, path_share="curvature")
 
 
 def test_on_a_valley_the_path_earns_its_share_and_on_a_bowl_it_does_not():
     (_, valley), (_, bowl) = run_on_valley(30.0), run_on_valley(1.0)
-    assert valley._path.curvature_ratio < 0.5 < 0.9 < bowl._path.curvature_ratio
-    assert valley._path.share(0.2) > 1.5 * bowl._path.share(0.2)
+    assert valley._path.curvature.curvature_ratio < 0.5 < 0.9 < bowl._path.curvature.curvature_ratio
+    assert valley._path.curvature.share(0.2) > 1.5 * bowl._path.curvature.share(0.2)
 
 
 def test_the_curvature_evidence_resumes_exactly_and_is_refused_when_damaged(tmp_path):
@@ -99,13 +93,13 @@ def test_the_curvature_evidence_resumes_exactly_and_is_refused_when_damaged(tmp_
     _, straight = run_on_valley(30.0, iterations=5)
     stopped.save(tmp_path / "opt.ckpt")
     resumed = GrouPS.load(tmp_path / "opt.ckpt")
-    assert resumed._path.evidence == stopped._path.evidence > 0
+    assert resumed._path.curvature.evidence == stopped._path.curvature.evidence > 0
     for opt in (resumed, straight):
         for _ in range(3):
             k = opt.ask()
             opt.tell(k, task.returns(k))
     np.testing.assert_array_equal(resumed.mean, straight.mean)
-    np.testing.assert_array_equal(resumed._path.normal, straight._path.normal)
+    np.testing.assert_array_equal(resumed._path.curvature.normal, straight._path.curvature.normal)
     state = stopped.state()
     state["progress_curvature"]["evidence"] = 1.5
     with pytest.raises(ValueError, match="evidence must be in"):
@@ -114,9 +108,9 @@ def test_the_curvature_evidence_resumes_exactly_and_is_refused_when_damaged(tmp_
 
 def test_rollouts_that_are_not_the_asked_pairs_leave_the_evidence_as_it_is():
     task, opt = run_on_valley(30.0, iterations=3)
-    evidence, normal = opt._path.evidence, opt._path.normal.copy()
+    evidence, normal = opt._path.curvature.evidence, opt._path.curvature.normal.copy()
     k = opt.ask()
     order = np.random.default_rng(0).permutation(k.shape[0])  # the mirrors no longer where ask put them
     opt.tell(k[order], task.returns(k[order]))
-    assert opt._path.evidence == evidence
-    np.testing.assert_array_equal(opt._path.normal, normal)
+    assert opt._path.curvature.evidence == evidence
+    np.testing.assert_array_equal(opt._path.curvature.normal, normal)

@@ -5,7 +5,7 @@ EM with point estimates), which each implements."""
 from __future__ import annotations
 
 from abc import abstractmethod
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any, TypeVar
 
@@ -15,6 +15,7 @@ from numpy.typing import ArrayLike, NDArray
 from groupps.algorithms import vb
 from groupps.algorithms.base import PAPER_VARIANCE, Config, Optimizer
 from groupps.algorithms.memory import StepMemory
+from groupps.algorithms.pair_curvature import PairCurvature
 from groupps.algorithms.progress_path import ProgressPath, pair_regression
 from groupps.algorithms.step_size import (
     CumulativeStepSize,
@@ -114,6 +115,16 @@ class LatentSearchConfig(Config):
         (`groupps.algorithms.progress_path`): on a bowl that curves alike everywhere the path
         takes none. Without mirrored pairs among the told controllers, or with
         ``state_fit="actions"``, the evidence is not updated
+    flat_share
+        with a memory, the share in [0, 1) of an iteration's remembered moment that comes from the
+        directions the mirrored pairs measure the cost to curve least along
+        (`groupps.algorithms.pair_curvature`; the moment at the steps' trace), so that the
+        exploration widens along a valley before the search has moved along it; it adds to
+        ``path_weight`` (their sum below 1) and is earned as the path's is under
+        ``path_share="curvature"``: by how much less the next iteration's pairs curve over the
+        moment's directions than elsewhere. 0 (the default) measures nothing. Without mirrored
+        pairs among the told controllers or with state features nothing is measured, and until
+        a direction is measured flatter than average the steps keep the share
     state_fit
         with state features (``features`` given to `tell`):
         ``"controllers"`` fits the kept controllers in the mean metric of the features they saw
@@ -142,6 +153,7 @@ class LatentSearchConfig(Config):
     path_weight: float = 0.0
     path_rate: float = 0.1
     path_share: str = "fixed"
+    flat_share: float = 0.0
     state_fit: str = "controllers"
 
     def __post_init__(self) -> None:
@@ -160,6 +172,8 @@ class LatentSearchConfig(Config):
         check_choice("path_share", self.path_share, ("fixed", "curvature"))
         if not (isinstance(self.path_weight, int | float) and 0 <= self.path_weight < 1):
             raise ValueError(f"path_weight must be in [0, 1), got {self.path_weight!r}")
+        if not (isinstance(self.flat_share, int | float) and 0 <= self.flat_share < 1 - self.path_weight):
+            raise ValueError(f"flat_share must be in [0, 1 - path_weight), got {self.flat_share!r}")
         if not (isinstance(self.path_rate, int | float) and 0 < self.path_rate <= 1):
             raise ValueError(f"path_rate must be in (0, 1], got {self.path_rate!r}")
         if self.memory is not None and not (
@@ -270,6 +284,12 @@ class LatentSearch(Optimizer):
             else None
         )
         """The evolution path of the mean's shifts, with a path weight."""
+        self._curvature = (
+            PairCurvature.empty(self.action_dim)
+            if self._memory is not None and config.flat_share > 0
+            else None
+        )
+        """The mirrored pairs' curvature, with a flat share."""
         # M = 0; W with N(0, initial_variance / K) entries, the generator's first draw; tau, alpha
         g, k, variance = grouping.n_groups, self.latent_dim, config.initial_variance
         self.m: Array = np.zeros(self.shape)
@@ -362,15 +382,19 @@ class LatentSearch(Optimizer):
         if self._memory is not None:
             centre = previous if self.config.memory_centre == "previous" else post.m_mean
             steps = self._centred(data, k - centre, index, weights, features)
-            path_moment, share = None, self.config.path_weight
+            stand_ins = []
             if self._path is not None:
+                share = self.config.path_weight
                 if self.config.path_share == "curvature":  # along the path that drew these rollouts
                     path_moment = self._path_moment(self._path.vector, k, data, index, weights, features)
-                    self._path.observe(self._pair_regression(drawn_steps, r, data, path_moment))
-                    share = self._path.share(self.config.path_weight)
+                    self._path.curvature.observe(self._pair_regression(drawn_steps, r, data, path_moment))
+                    share = self._path.curvature.share(self.config.path_weight)
                 self._path.advance(shift, mu_eff)
                 path_moment = self._path_moment(self._path.vector, k, data, index, weights, features)
-            post = self._fit_spread(steps, self._memory, path_moment, share)
+                stand_ins.append((path_moment, share))
+            if self._curvature is not None:
+                stand_ins += self._flat_moment(drawn_steps, r, data, steps)
+            post = self._fit_spread(steps, self._memory, stand_ins)
         self.w = self.config.resize * post.w_mean
         self.tau = post.tau_mean / self.config.resize
         self.alpha = post.alpha_mean
@@ -413,20 +437,45 @@ class LatentSearch(Optimizer):
         along = np.broadcast_to(path, k.shape)
         return self._centred(data, along, index, weights, features).step_moment()
 
-    def _pair_regression(
-        self, steps: Array, r: Array, data: vb.GFAData, path_moment: Array
-    ) -> tuple[Array, Array] | None:
-        """`pair_regression` of the mirrored pairs among the told steps (H, D, p) around the M that
-        drew them, with cost ``-log r``; None without mirrored pairs (not ``mirrored``, or told
-        controllers that are not the pairs `ask` gave, `asked_mirror_pairs`) or without the fit's
-        features' metric."""
+    def _mirrored_pairs(self, steps: Array, r: Array, data: vb.GFAData) -> tuple[Array, Array, Array] | None:
+        """The mirrored pairs among the told steps (H, D, p) around the M that drew them: their sums
+        of the cost ``-log r`` (J,), their drawn steps (J, D, p) and the fit's features' metric
+        (p, p); None without mirrored pairs (not ``mirrored``, or told controllers that are not
+        the pairs `ask` gave, `asked_mirror_pairs`) or without the metric."""
         if not self.config.mirrored or data.virtual_steps is None or not asked_mirror_pairs(steps):
             return None
         h = steps.shape[0]
         half = (h + 1) // 2
         cost = -np.log(r)
-        metric = data.virtual_steps.T @ data.virtual_steps
-        return pair_regression(cost[: h - half] + cost[half:], steps[: h - half], metric, path_moment)
+        return cost[: h - half] + cost[half:], steps[: h - half], data.virtual_steps.T @ data.virtual_steps
+
+    def _pair_regression(
+        self, steps: Array, r: Array, data: vb.GFAData, path_moment: Array
+    ) -> tuple[Array, Array] | None:
+        """`pair_regression` of the `_mirrored_pairs` (None without them)."""
+        pairs = self._mirrored_pairs(steps, r, data)
+        return None if pairs is None else pair_regression(*pairs, path_moment)
+
+    def _flat_moment(
+        self, steps: Array, r: Array, data: vb.GFAData, kept: vb.GFAData
+    ) -> list[tuple[Array, float]]:
+        """The `PairCurvature` updated with the `_mirrored_pairs` among the told steps (H, D, p)
+        around the M that drew them, whitened by the covariance that drew them (TPA's pair, not
+        drawn from it, left out), and its flat moment at the trace of the ``kept`` steps' moment
+        with the share of ``flat_share`` it earns: a list of that one stand-in for the memory, or
+        none yet."""
+        assert self._curvature is not None
+        pairs = self._mirrored_pairs(steps, r, data)
+        if pairs is not None:
+            sums, drawn, metric = pairs
+            if isinstance(self.step_size, TwoPointStepSize):
+                sums, drawn = sums[1:], drawn[1:]
+            covariance = self.w @ self.w.T + np.diag(1.0 / self.tau[self.grouping.group_of])
+            self._curvature.observe(sums, drawn, metric, covariance)
+        moment = self._curvature.flat_moment()
+        if moment is None:
+            return []
+        return [(np.trace(kept.step_moment()) * moment, self._curvature.share(self.config.flat_share))]
 
     def _shift_sample_size(self, steps: Array, index: NDArray[np.intp], weights: Array) -> float:
         """mu_eff of the mean's shift for CSA, from the weights of the kept rows ``index`` of the
@@ -467,13 +516,13 @@ class LatentSearch(Optimizer):
         """What a method does after its parameters are set (GrouPS may grow K)."""
 
     def _fit_spread(
-        self, steps: vb.GFAData, memory: StepMemory, path_moment: Array | None = None, path_share: float = 0.0
+        self, steps: vb.GFAData, memory: StepMemory, stand_ins: Sequence[tuple[Array, float]] = ()
     ) -> vb.GFAPosterior:
         """W, tau and alpha fitted, with M pinned at 0, to this iteration's ``steps`` (the kept
         rollouts around the memory's centre) remembered with the earlier iterations' at the
-        memory's rate, with the evolution path's moment (D, D) at ``path_share`` if given; the
-        memory counts as one iteration's steps."""
-        memory.remember(steps, path_moment, path_share)
+        memory's rate, with the ``stand_ins`` (moments (D, D) and their shares: the evolution
+        path's, the flat directions'); the memory counts as one iteration's steps."""
+        memory.remember(steps, stand_ins)
         data = memory.as_data(
             steps.weighted_steps, self.grouping, self.n_features, self.config.memory_shrinkage
         )
@@ -494,13 +543,12 @@ class LatentSearch(Optimizer):
             "memory": None if self._memory is None else self._memory.state(),
             **({} if self._path is None else {"progress_path": self._path.vector}),
             **(
-                {
-                    "progress_curvature": {
-                        "normal": self._path.normal,
-                        "moment": self._path.moment,
-                        "evidence": self._path.evidence,
-                    }
-                }
+                {}
+                if self._curvature is None
+                else {"pair_curvature": {"total": self._curvature.total, **self._curvature.evidence.state()}}
+            ),
+            **(
+                {"progress_curvature": self._path.curvature.state()}
                 if self._path is not None and self.config.path_share == "curvature"
                 else {}
             ),
@@ -522,12 +570,11 @@ class LatentSearch(Optimizer):
         if self._path is not None:
             self._path.vector = state.array("progress_path", (d, p))
             if self.config.path_share == "curvature":
-                evidence = state.child("progress_curvature")
-                self._path.normal = evidence.array("normal", (2, 2))
-                self._path.moment = evidence.array("moment", (2,))
-                self._path.evidence = evidence.number("evidence")
-                if not 0.0 <= self._path.evidence < 1.0:
-                    raise evidence.error("evidence", "must be in [0, 1)")
+                self._path.curvature.restore(state.child("progress_curvature"))
+        if self._curvature is not None:
+            stored = state.child("pair_curvature")
+            self._curvature.total = stored.array("total", (d, d))
+            self._curvature.evidence.restore(stored)
         self.posterior = None
         super().restore_state(state)
 

@@ -16,6 +16,7 @@ weights and of their squares.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -77,14 +78,17 @@ class StepMemory:
         """A memory of nothing at ``rate``, for D = ``action_dim``."""
         return cls(rate, np.zeros((action_dim, action_dim)))
 
-    def remember(self, steps: vb.GFAData, path_moment: Array | None = None, path_weight: float = 0.0) -> None:
-        """Decay the memory by (1 - c) and add c times the sums of ``steps``; with ``path_moment``
-        (D, D), the moment added is ``(1 - path_weight)`` times the steps' and ``path_weight``
-        times it (the same step count: the path stands in for part of the iteration)."""
+    def remember(self, steps: vb.GFAData, stand_ins: Sequence[tuple[Array, float]] = ()) -> None:
+        """Decay the memory by (1 - c) and add c times the sums of ``steps``; with ``stand_ins``,
+        pairs of a moment M_i (D, D) and a share beta_i, the moment added is ``(1 - sum_i beta_i)``
+        times the steps' plus ``sum_i beta_i M_i`` (the same step count: each stands in for part
+        of the iteration, such as the evolution path)."""
         rate, decay = self.rate, 1.0 - self.rate
         moment = steps.step_moment()
-        if path_moment is not None:
-            moment = (1.0 - path_weight) * moment + path_weight * path_moment
+        if stand_ins:
+            moment = (1.0 - sum(share for _, share in stand_ins)) * moment + sum(
+                share * stand_in for stand_in, share in stand_ins
+            )
         self.moment = decay * self.moment + rate * moment
         self.weighted_steps = decay * self.weighted_steps + rate * steps.weighted_steps
         self.log_2pi_s = decay * self.log_2pi_s + rate * steps.log_2pi_s

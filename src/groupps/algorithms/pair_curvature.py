@@ -1,5 +1,5 @@
-"""The cost's curvature over the joints, read from one iteration's mirrored pairs: where the landscape
-is a valley, its flat directions are the synergies the exploration should open up.
+"""The cost's curvature over the joints, read from the mirrored pairs: where the landscape is a
+valley, its flat directions are the synergies the exploration should open up.
 
 On a quadratic cost ``f`` a mirrored pair ``M +- y`` gives ``f(M + y) + f(M - y) = 2 f(M) + tr(H_y)``
 with no trace of the gradient. When the exploration is ``Sigma (x) I_p`` and the cost's Hessian is
@@ -9,28 +9,61 @@ are linear measurements of A, and for steps with iid ``N(0, Sigma)`` columns
 
     Cov(tr(A S), S) = 2 tr(C^2) Sigma A Sigma,
 
-so the sample covariance of the sums with ``S``, whitened on both sides by ``Sigma^-1``, estimates A
-up to a positive factor. The sums are first regressed on ``tr S`` and the residuals used, which takes
-the isotropic part of A (unknown, and the largest part of every sum's spread) out of the noise; it
-shifts the estimate by a multiple of the identity, which moves none of its eigenvectors. The
-eigenvectors of the lowest eigenvalues are the directions the cost curves least along: on the
-valley, span(W*).
+so the sample covariance of the sums with ``S``, whitened on both sides by ``Sigma^-1`` and divided
+by ``2 tr(C^2)``, estimates A. The sums are first regressed on ``tr S`` and the residuals used,
+which takes the isotropic part of A (the largest part of every sum's spread) out of the noise; the
+regression's slope b gives it back as ``b I`` (`curvature_estimate`).
+
+The noise of one iteration's estimate is largest where the exploration is narrow (the whitening
+amplifies it there) and where it is wide along steep directions (the sums then spread much more
+than the curvature's contrast). `PairCurvature` therefore weighs each iteration by the inverse
+square of its residual part's norm, which the noise dominates, and offers the exploration a moment
+along the directions the sum finds flatter than average (`PairCurvature.flat_moment`), so that it
+widens where the cost curves least, as ``A^-1`` would. Its share is earned as the evolution
+path's is (`groupps.algorithms.progress_path`): by how much less the next iteration's pairs, which
+the moment has not seen, curve over its directions than elsewhere.
 """
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 from numpy.typing import NDArray
+
+from groupps.algorithms.progress_path import CurvatureEvidence, pair_regression
 
 Array = NDArray[np.float64]
 
 MINIMUM_PAIRS = 4
 """Fewer pairs leave too few residuals after the regression on an intercept and ``tr S``."""
+FLAT_RATIO_CAP = 30.0
+"""The largest ratio of the mean curvature to a direction's that `PairCurvature.flat_moment`
+follows: a direction measured flatter (or with a curvature at or below zero, which only noise
+gives on a convex cost) gets the weight of this ratio. Set once, not tuned."""
 
 
-def curvature_estimate(pair_sums: Array, steps: Array, metric: Array, covariance: Array) -> Array | None:
-    """One iteration's estimate of the cost's curvature over the joints, ``A - beta I`` up to a
-    positive factor (module docstring).
+@dataclass(frozen=True)
+class CurvatureEstimate:
+    """One iteration's estimate of A, the cost's curvature over the joints.
+
+    Attributes
+    ----------
+    hessian
+        (D, D) symmetric, A in the units of the pairs' sums (a sum ``2 f(M) + tr(A S)``)
+    noise
+        the Frobenius norm of its residual part ``hessian - b I``, which the estimate's noise
+        dominates (> 0)
+    """
+
+    hessian: Array
+    noise: float
+
+
+def curvature_estimate(
+    pair_sums: Array, steps: Array, metric: Array, covariance: Array
+) -> CurvatureEstimate | None:
+    """One iteration's estimate of the cost's curvature over the joints (module docstring).
 
     Parameters
     ----------
@@ -42,12 +75,12 @@ def curvature_estimate(pair_sums: Array, steps: Array, metric: Array, covariance
         (p, p) the features' metric C (symmetric positive definite)
     covariance
         (D, D) Sigma, the covariance of the steps' columns that drew them (symmetric positive
-        definite; any positive multiple gives the same estimate up to a positive factor)
+        definite)
 
     Returns
     -------
-    (D, D) symmetric, or None with fewer than `MINIMUM_PAIRS` pairs or sums that the regression
-    explains exactly (no residual to read A from).
+    The estimate, or None with fewer than `MINIMUM_PAIRS` pairs or sums that the regression
+    explains exactly (a cost that curves alike in every direction: no residual to read A from).
     """
     j, d, p = steps.shape
     if pair_sums.shape != (j,) or metric.shape != (p, p) or covariance.shape != (d, d):
@@ -60,10 +93,72 @@ def curvature_estimate(pair_sums: Array, steps: Array, metric: Array, covariance
     in_metric = steps @ np.linalg.cholesky(metric)  # y_j L with L L^T = C
     moments = np.einsum("jdp,jep->jde", in_metric, in_metric)  # S_j = y_j C y_j^T
     design = np.column_stack([np.ones(j), np.trace(moments, axis1=1, axis2=2)])
-    residuals = pair_sums - design @ np.linalg.lstsq(design, pair_sums, rcond=None)[0]
+    coefficients = np.linalg.lstsq(design, pair_sums, rcond=None)[0]
+    residuals = pair_sums - design @ coefficients
     if not np.any(np.abs(residuals) > 1e-12 * np.max(np.abs(pair_sums))):
         return None
     spread = np.tensordot(residuals, moments - moments.mean(axis=0), axes=1) / j
     inverse = np.linalg.inv(covariance)
-    estimate = inverse @ spread @ inverse
-    return (estimate + estimate.T) / 2
+    residual_part = inverse @ spread @ inverse / (2 * np.trace(metric @ metric))
+    residual_part = (residual_part + residual_part.T) / 2
+    return CurvatureEstimate(
+        residual_part + coefficients[1] * np.eye(d), float(np.linalg.norm(residual_part))
+    )
+
+
+FLAT_EVIDENCE_RATE = 0.1
+"""The rate at which `PairCurvature`'s evidence forgets the iterations' regressions (the evolution
+path's default rate)."""
+
+
+@dataclass
+class PairCurvature:
+    """The iterations' curvature estimates, each weighed by ``1 / noise^2``, summed, and the evidence
+    that the directions they find flat are flatter on the next iteration's pairs.
+
+    Attributes
+    ----------
+    total
+        (D, D) ``sum_t hessian_t / noise_t^2``; zero before the first estimate
+    evidence
+        the `CurvatureEvidence` of the `flat_moment` against the pairs drawn after it
+        (`pair_regression`, out of sample), which sets its `share`
+    """
+
+    total: Array
+    evidence: CurvatureEvidence
+
+    @classmethod
+    def empty(cls, action_dim: int) -> PairCurvature:
+        """No estimate yet, for D = ``action_dim``."""
+        return cls(np.zeros((action_dim, action_dim)), CurvatureEvidence(FLAT_EVIDENCE_RATE))
+
+    def observe(self, pair_sums: Array, steps: Array, metric: Array, covariance: Array) -> None:
+        """One iteration's pairs (as `curvature_estimate` takes them): first the evidence on the
+        flat moment as it stood, then their estimate added."""
+        previous = self.flat_moment()
+        if previous is not None:
+            self.evidence.observe(pair_regression(pair_sums, steps, metric, previous))
+        estimate = curvature_estimate(pair_sums, steps, metric, covariance)
+        if estimate is not None:
+            self.total = self.total + estimate.hessian / estimate.noise**2
+
+    def share(self, flat_share: float) -> float:
+        """The flat moment's share of the memory: ``flat_share`` as the `evidence` earns it
+        (`CurvatureEvidence.share`)."""
+        return self.evidence.share(flat_share)
+
+    def flat_moment(self) -> Array | None:
+        """(D, D) positive semi-definite, trace 1: ``sum_i g_i v_i v_i^T / sum_i g_i`` over the
+        eigenvectors v_i of `total` with eigenvalues lambda_i, ``g_i = max(mean / lambda_i - 1,
+        0)`` (lambda_i below ``mean / FLAT_RATIO_CAP`` counted as that), ``mean`` the eigenvalues'
+        mean: the directions flatter than average, the flatter the wider. None before an estimate,
+        or when no direction is flatter than average or the mean is not positive."""
+        eigenvalues, vectors = np.linalg.eigh(self.total)
+        mean = float(eigenvalues.mean())
+        if not mean > 0.0:
+            return None
+        gains = np.maximum(mean / np.maximum(eigenvalues, mean / FLAT_RATIO_CAP) - 1.0, 0.0)
+        if not gains.sum() > 0.0:
+            return None
+        return (vectors * (gains / gains.sum())) @ vectors.T

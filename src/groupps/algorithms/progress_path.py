@@ -13,15 +13,18 @@ a bowl that curves alike in every direction it only adds spread where none is ne
 pair of rollouts ``M +- y`` measures the curvature along ``y`` whatever the gradient: on a
 quadratic cost ``f``, ``f(M + y) + f(M - y) - 2 f(M) = y^T H y``. `pair_regression` regresses the
 pairs' sums on how much of each pair's spread lies over the path's joints and how much elsewhere,
-which gives the two curvatures; their ratio sets the share (`ProgressPath.share`).
+which gives the two curvatures; their ratio sets the share (`CurvatureEvidence.share`).
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
+
+from groupps.state import StateReader
 
 Array = NDArray[np.float64]
 
@@ -83,16 +86,14 @@ valleys (`valley-36` 0.398 against 0.420)."""
 
 
 @dataclass
-class ProgressPath:
-    """The path at unit scale and the evidence, remembered over iterations, that it runs along a
-    valley.
+class CurvatureEvidence:
+    """The evidence, remembered over iterations, that the cost curves less over some joints (a
+    moment's, such as the path's) than elsewhere: the iterations' `pair_regression`.
 
     Attributes
     ----------
-    vector
-        P (D, p)
     rate
-        c in (0, 1], the path's rate, and the rate at which the evidence is forgotten
+        c in (0, 1], the rate at which the regressions are forgotten
     normal, moment
         (2, 2) and (2,), the iterations' `pair_regression`, each forgotten by (1 - c) an iteration
     evidence
@@ -100,17 +101,10 @@ class ProgressPath:
         with pairs
     """
 
-    vector: Array
     rate: float
     normal: Array = field(default_factory=lambda: np.zeros((2, 2)))
     moment: Array = field(default_factory=lambda: np.zeros(2))
     evidence: float = 0.0
-
-    def advance(self, shift: Array, shift_sample_size: float) -> None:
-        """Add an iteration's shift of the mean (D, p) at unit scale, of effective sample size
-        mu_eff."""
-        c = self.rate
-        self.vector = (1 - c) * self.vector + np.sqrt(c * (2 - c) * shift_sample_size) * shift
 
     def observe(self, regression: tuple[Array, Array] | None) -> None:
         """Remember one iteration's `pair_regression` (None: nothing to remember)."""
@@ -130,14 +124,55 @@ class ProgressPath:
         h_path, h_rest = np.linalg.solve(self.normal, self.moment)
         return float(h_path / h_rest) if h_rest > 0.0 else None
 
-    def share(self, path_weight: float) -> float:
-        """The path's share of the memory under ``path_share="curvature"``: ``path_weight`` times
-        ``(1 - e) + e g``, with e the `evidence` and g the share the curvatures earn, 1 at a
-        `curvature_ratio` of `FULL_SHARE_RATIO` or less, 0 at `NO_SHARE_RATIO` or more (and while
-        the ratio cannot be told), linear between. Until the evidence builds up the path keeps its
-        weight: early on its joints are still mostly noise, and on a valley the share it takes then
-        is what lets W find the valley."""
+    def share(self, weight: float) -> float:
+        """The share of the memory that ``weight`` earns: ``weight`` times ``(1 - e) + e g``, with
+        e the `evidence` and g the share the curvatures earn, 1 at a `curvature_ratio` of
+        `FULL_SHARE_RATIO` or less, 0 at `NO_SHARE_RATIO` or more (and while the ratio cannot be
+        told), linear between. Until the evidence builds up the moment keeps its weight: early on
+        the path's joints are still mostly noise, and on a valley the share it takes then is what
+        lets W find the valley."""
         ratio = self.curvature_ratio
         earned = 0.0 if ratio is None else (NO_SHARE_RATIO - ratio) / (NO_SHARE_RATIO - FULL_SHARE_RATIO)
         e = self.evidence
-        return path_weight * ((1.0 - e) + e * float(np.clip(earned, 0.0, 1.0)))
+        return weight * ((1.0 - e) + e * float(np.clip(earned, 0.0, 1.0)))
+
+    def state(self) -> dict[str, Any]:
+        """The regressions and the evidence, for a checkpoint."""
+        return {"normal": self.normal, "moment": self.moment, "evidence": self.evidence}
+
+    def restore(self, state: StateReader) -> None:
+        """Read back what `state` wrote; ``ValueError`` naming what is damaged."""
+        self.normal = state.array("normal", (2, 2))
+        self.moment = state.array("moment", (2,))
+        self.evidence = state.number("evidence")
+        if not 0.0 <= self.evidence < 1.0:
+            raise state.error("evidence", "must be in [0, 1)")
+
+
+@dataclass
+class ProgressPath:
+    """The path at unit scale and the evidence, remembered over iterations, that it runs along a
+    valley.
+
+    Attributes
+    ----------
+    vector
+        P (D, p)
+    rate
+        c in (0, 1], the path's rate, and the rate at which the evidence is forgotten
+    curvature
+        the `CurvatureEvidence` over the path's joints, at the path's rate
+    """
+
+    vector: Array
+    rate: float
+    curvature: CurvatureEvidence = field(init=False)
+
+    def __post_init__(self) -> None:
+        self.curvature = CurvatureEvidence(self.rate)
+
+    def advance(self, shift: Array, shift_sample_size: float) -> None:
+        """Add an iteration's shift of the mean (D, p) at unit scale, of effective sample size
+        mu_eff."""
+        c = self.rate
+        self.vector = (1 - c) * self.vector + np.sqrt(c * (2 - c) * shift_sample_size) * shift
