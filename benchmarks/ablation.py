@@ -170,6 +170,15 @@ STUDIES: dict[str, tuple[Method, ...]] = {
             "curvature",
             {"path_rate": 0.03, "flat_share": 0.3},
         ),
+        *(
+            (
+                f"GrouPS curvature, path rate 0.03 + the pairs' flat directions at {share}",
+                "groups",
+                "curvature",
+                {"path_rate": 0.03, "flat_share": share},
+            )
+            for share in (0.1, 0.2, 0.5)
+        ),
         (
             "GrouPS curvature, path rate 0.03 + the pairs' flat directions + TPA",
             "groups",

@@ -86,5 +86,6 @@ def test_the_valley_pages_ablation_tables_are_the_results_files():
         "valley-oracle.md",
         "valley-information.md",
         "flat-share.md",
+        "flat-share-0.1.md",
     ):
         assert (ROOT / "benchmarks" / "results" / name).read_text().strip() in page, name
