@@ -34,8 +34,10 @@ the tables from the CSV file without running anything:
 
     python benchmarks/ablation.py factor-model|exploration [--seeds 10] [--workers 2] [--methods ...]
 
-``--methods`` runs only the methods with those labels; their rows replace their old rows in the CSV
-file and the other methods' rows are kept, so that a new method is measured beside the old ones.
+``--first-seed A`` runs the seeds from A on, into files named ``...-seeds<A>-<B>`` (fresh seeds to
+confirm a choice made on the first ten). ``--methods`` runs only the methods with those labels;
+their rows replace their old rows in the CSV file and the other methods' rows are kept, so that a
+new method is measured beside the old ones.
 
 Per GrouPS run it also records the VB sweeps used per update (the convergence stop at tol 1e-6, at
 most 20), K and the effective latent dimension of the final policy (factors active in some group,
@@ -382,6 +384,9 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("study", choices=list(STUDIES))
     parser.add_argument("--seeds", type=int, default=10)
+    parser.add_argument(
+        "--first-seed", type=int, default=0, help="seeds from this one on (not 0: -seeds<A>-<B> files)"
+    )
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--iterations", type=int, default=100, help="a longer budget writes -<N> files")
     parser.add_argument("--tasks", nargs="+", choices=[t for t, _ in TASKS], default=list(DEFAULT_TASKS))
@@ -395,6 +400,9 @@ def main() -> None:
     name = f"ablation-{args.study}" + ("" if args.iterations == 100 else f"-{args.iterations}")
     if tuple(args.tasks) != DEFAULT_TASKS:
         name += "-" + "-".join(args.tasks)
+    seeds = range(args.first_seed, args.first_seed + args.seeds)
+    if args.first_seed:
+        name += f"-seeds{seeds[0]}-{seeds[-1]}"
     path = RESULTS / f"{name}.csv"
     if args.tables:
         rows = store.read_csv_numbers(path)
@@ -405,7 +413,7 @@ def main() -> None:
             if task_name in args.tasks
             for label, algorithm, profile, overrides in STUDIES[args.study]
             if label in chosen
-            for seed in range(args.seeds)
+            for seed in seeds
         ]
         rows = run_jobs(one_run, jobs, args.workers, initializer=warm_up)
         RESULTS.mkdir(exist_ok=True)

@@ -87,5 +87,6 @@ def test_the_valley_pages_ablation_tables_are_the_results_files():
         "valley-information.md",
         "flat-share.md",
         "flat-share-0.1.md",
+        "flat-share-0.1-seeds10-19.md",
     ):
         assert (ROOT / "benchmarks" / "results" / name).read_text().strip() in page, name
