@@ -6,6 +6,7 @@ The runs are sweeps of ``groupps run``, one method each, and the study's summary
 
     groupps run --task gym-state:Hopper-v5 --task-option shift=1 --iterations 66 --seeds 5 \\
         --algorithm A --out runs/hopper-shift/A          # A = groups, cmaes, sepcma
+    groupps run ... --setting initial_variance=V --out runs/hopper-narrow/A   # a narrow start
     python benchmarks/hopper_shift.py --runs runs/hopper-shift/* \\
         --study benchmarks/results/locomotion-ars-budgets-summary.csv
 
@@ -29,25 +30,27 @@ RESULTS = Path(__file__).parent / "results"
 ENVIRONMENT = "Hopper-v5"
 
 
-def sweep_runs(folder: Path) -> tuple[tuple[str, str], list[list[dict[str, str]]]]:
-    """The (algorithm, grouping) of a sweep of one method on Hopper-v5 with the shift and its
-    finished runs' rows (each run's ``metrics.csv``, seeds in order); ``ValueError`` if a run
-    is of another task, another method or without the shift."""
+def sweep_runs(folder: Path) -> tuple[tuple[str, str], str, list[list[dict[str, str]]]]:
+    """The (algorithm, grouping) of a sweep of one method on Hopper-v5 with the shift, its
+    settings as a label's tail (``", initial variance 0.01"``; empty at the defaults) and its
+    finished runs' rows (each run's ``metrics.csv``, seeds in order); ``ValueError`` if a run is
+    of another task, another method or without the shift."""
     runs, keys = [], set()
-    for run in sorted(
-        folder.glob("runs/*"), key=lambda r: json.loads((r / "config.json").read_text())["seed"]
-    ):
-        config = json.loads((run / "config.json").read_text())
-        if config["task"] != f"gym-state:{ENVIRONMENT}" or json.loads(config["task_options"] or "{}") != {
-            "shift": 1
-        }:
+    configs = {run: json.loads((run / "config.json").read_text()) for run in folder.glob("runs/*")}
+    for run, config in sorted(configs.items(), key=lambda item: item[1]["seed"]):
+        options = json.loads(config["task_options"] or "{}")
+        if config["task"] != f"gym-state:{ENVIRONMENT}" or options != {"shift": 1}:
             raise ValueError(f"{run} is not a run on {ENVIRONMENT} with shift=1: {config}")
-        keys.add((config["algorithm"], config["grouping"]))
+        keys.add((config["algorithm"], config["grouping"], config["settings"]))
         if (run / "metrics.csv").exists():  # a run still going has none yet
             runs.append(store.read_csv(run / "metrics.csv"))
     if len(keys) != 1 or not runs:
         raise ValueError(f"{folder} must hold finished runs of one method, got {sorted(keys)}")
-    return keys.pop(), runs
+    algorithm, grouping, settings = keys.pop()
+    tail = "".join(
+        f", {name.replace('_', ' ')} {value}" for name, value in json.loads(settings or "{}").items()
+    )
+    return (algorithm, grouping), tail, runs
 
 
 def main() -> None:
@@ -63,8 +66,9 @@ def main() -> None:
     args = parser.parse_args()
     rows = [row for row in store.read_csv(args.study) if row["environment"] == ENVIRONMENT]
     for folder in args.runs:
-        key, runs = sweep_runs(folder)
-        rows.append(summary_row(ENVIRONMENT, key, f"{dict(methods(ENVIRONMENT))[key]}, with the shift", runs))
+        key, settings, runs = sweep_runs(folder)
+        label = f"{dict(methods(ENVIRONMENT))[key]}, with the shift{settings}"
+        rows.append(summary_row(ENVIRONMENT, key, label, runs))
     RESULTS.mkdir(exist_ok=True)
     store.write_csv(RESULTS / "hopper-shift-summary.csv", rows, list(rows[0]))
     print(f"wrote {RESULTS / 'hopper-shift-summary.csv'}")
