@@ -11,11 +11,15 @@ from groupps.tasks import make_task
 BUILT_ON_THE_DEFAULT = ("default", "unmirrored", "memory", "progress")
 
 
-def mean_errors(profile, condition, seed, updates=30):
+RECOMMENDED_SETTINGS = {"path_rate": 0.03, "flat_share": 0.1}
+"""The settings ``docs/valley.md`` recommends on a valley, with the ``curvature`` profile."""
+
+
+def mean_errors(profile, condition, seed, updates=30, **settings):
     task = make_task("valley-36", {"condition": condition})
     opt = make_optimizer(
         "groups", task.features, task.groupings["true"], profile=profile, seed=seed,
-        exploration_scale=task.exploration_scale,
+        exploration_scale=task.exploration_scale, **settings,
     )  # fmt: skip
     errors = [task.evaluate(opt.mean)["relative_error"]]
     for _ in range(updates):
@@ -32,3 +36,10 @@ def test_the_mean_never_runs_away_from_its_start_on_the_valley(profile, conditio
     assert worst <= 1.5, (
         f"{profile} at condition {condition}: the mean's error reached {worst:.2f} x its start"
     )
+
+
+@pytest.mark.parametrize("condition", [30.0, 100.0])
+def test_nor_with_the_pairs_flat_directions(condition):
+    errors = [mean_errors("curvature", condition, s, **RECOMMENDED_SETTINGS) for s in range(10)]
+    worst = max(float(np.max(e[1:] / e[0])) for e in errors)
+    assert worst <= 1.5, f"at condition {condition}: the mean's error reached {worst:.2f} x its start"
