@@ -91,3 +91,8 @@ def test_the_valley_pages_ablation_tables_are_the_results_files():
         "valley-groups-flat.md",
     ):
         assert (ROOT / "benchmarks" / "results" / name).read_text().strip() in page, name
+
+
+def test_the_fig4_pages_table_with_the_flat_directions_is_the_results_file():
+    page = (ROOT / "docs" / "fig4.md").read_text()
+    assert (ROOT / "benchmarks" / "results" / "fig4-flat.md").read_text().strip() in page
