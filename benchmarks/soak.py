@@ -38,8 +38,7 @@ RUNS = [("bimanual", name, "four" if name == "groups" else NO_GROUPING) for name
 def watched(opt: Any) -> dict[str, float]:
     """The quantities that could drift, of one optimiser's state."""
     if isinstance(opt, GrouPS):  # and PePPEr
-        noise = 1.0 / opt.tau[opt.grouping.group_of]
-        eigenvalues = np.linalg.eigvalsh(opt.w @ opt.w.T + np.diag(noise))
+        eigenvalues = np.linalg.eigvalsh(opt.exploration_covariance)
         return {
             "tau": opt.tau,
             "alpha": opt.alpha,

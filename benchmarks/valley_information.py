@@ -13,9 +13,8 @@ sums ``f(M + y_j) + f(M - y_j)`` carry no gradient but the curvature
 (`groupps.algorithms.pair_curvature`): the iterations' estimates are summed, each weighed by the
 inverse square of its noise (`PairCurvature`, as GrouPS's ``flat_share`` sums them, here without
 feeding them back), and the eigenvectors of the two lowest eigenvalues, the flattest directions,
-estimate span(W\\*) too. At
-iterations 10, 25, 50 and the last, the largest principal angle to span(W\\*) of the pairs' sum, of
-the shifts' sum, of the curvature's sum and of W. Rows go to
+estimate span(W\\*) too. At iterations 10, 25, 50 and the last, the largest principal angle to
+span(W\\*) of the pairs' sum, of the shifts' sum, of the curvature's sum and of W. Rows go to
 ``benchmarks/results/valley-information.csv``, medians per task to ``valley-information.md``, with
 the iterations an estimator of fixed direction would need for 20 degrees
 (`fixed_direction_iterations`).
@@ -76,7 +75,7 @@ def flattest_subspace_angle(task: ValleyTask, curvature: np.ndarray) -> float:
 
 
 def one_run(job: tuple[str, int, int]) -> list[dict[str, object]]:
-    """One seed: the three estimates' angles at the reported iterations."""
+    """One seed: the four estimates' angles at the reported iterations."""
     name, seed, iterations = job
     task = make_task(name)
     assert isinstance(task, ValleyTask)
@@ -88,10 +87,10 @@ def one_run(job: tuple[str, int, int]) -> list[dict[str, object]]:
         )  # fmt: skip
         pairs_sum, shifts_sum = np.zeros(opt.shape), np.zeros(opt.shape)
         curvature = PairCurvature.empty(task.action_dim)
-        metric, group_of = task.features.T @ task.features, task.groupings["true"].group_of
+        metric = task.features.T @ task.features
         for iteration in range(1, iterations + 1):
             before = opt.mean
-            covariance = opt.w @ opt.w.T + np.diag(1.0 / opt.tau[group_of])  # up to sigma^2
+            covariance = opt.exploration_covariance  # that draws the steps, up to sigma^2
             k = opt.ask()
             returns = task.returns(k)
             half = (k.shape[0] + 1) // 2

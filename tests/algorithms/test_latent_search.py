@@ -265,3 +265,17 @@ def test_other_controllers_on_the_same_virtual_steps_are_the_data_from_controlle
     on_actions = vb.GFAData.build(np.einsum("hdp,htp->htd", k, phi), phi, weights, [[0, 1], [2]])
     with pytest.raises(ValueError, match=r"only data built by GFAData\.from_controllers"):
         on_actions.with_controllers(steps)
+
+
+def test_the_exploration_covariance_is_that_of_the_asked_steps():
+    """By Monte Carlo over many asks at unit scale (no step-size control): the columns of K - M
+    have the covariance ``W W^T + diag(1 / tau)`` the property gives."""
+    config = profile("default").replace(step_size="none", mirrored=False, population_size=4000)
+    opt = GrouPS(np.ones((1, 3)), [[0, 1], [2, 3, 4, 5]], config, seed=4)
+    opt.w = np.random.default_rng(1).standard_normal((D, opt.latent_dim))
+    opt.tau = np.array([2.0, 0.5])
+    columns = np.concatenate(list((opt.ask() - opt.mean).transpose(0, 2, 1)))  # (H p, D)
+    sampled = columns.T @ columns / columns.shape[0]
+    expected = opt.exploration_covariance
+    np.testing.assert_allclose(sampled, expected, atol=0.06 * np.abs(expected).max())
+    np.testing.assert_allclose(np.diag(expected) - np.sum(opt.w**2, axis=1), [0.5, 0.5, 2, 2, 2, 2])

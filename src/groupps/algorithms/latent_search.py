@@ -311,6 +311,12 @@ class LatentSearch(Optimizer):
         return None
 
     @property
+    def exploration_covariance(self) -> Array:
+        """``W W^T + diag(1 / tau)`` (D, D): the covariance of each column of a controller's step
+        at unit scale (`ask` multiplies the steps by `sigma`)."""
+        return self.w @ self.w.T + np.diag(1.0 / self.tau[self.grouping.group_of])
+
+    @property
     def sigma(self) -> float:
         """The global scale of the exploration (1 without step-size control)."""
         return 1.0 if self.step_size is None else self.step_size.sigma
@@ -336,10 +342,8 @@ class LatentSearch(Optimizer):
         the first two (H, D, p) by ``M +- sigma l u`` (`TwoPointStepSize.pair_step`), l drawn as
         ``|N(0, I_{D p})|``; before the first shift nothing changes."""
         assert isinstance(self.step_size, TwoPointStepSize)
-        noise_variance = 1.0 / self.tau[self.grouping.group_of]
-        covariance = self.w @ self.w.T + np.diag(noise_variance)
         length = float(np.sqrt(self.rng.chisquare(self.step_size.dimension)))
-        step = self.step_size.pair_step(covariance, length)
+        step = self.step_size.pair_step(self.exploration_covariance, length)
         if step is None:
             return
         h = controllers.shape[0]
@@ -470,8 +474,7 @@ class LatentSearch(Optimizer):
             sums, drawn, metric = pairs
             if isinstance(self.step_size, TwoPointStepSize):
                 sums, drawn = sums[1:], drawn[1:]
-            covariance = self.w @ self.w.T + np.diag(1.0 / self.tau[self.grouping.group_of])
-            self._curvature.observe(sums, drawn, metric, covariance)
+            self._curvature.observe(sums, drawn, metric, self.exploration_covariance)
         moment = self._curvature.flat_moment()
         if moment is None:
             return []
