@@ -1,8 +1,10 @@
 """Facts the docs state about the code, tied to it: the checkpoint format version and the number of
 methods each ``reproduce`` experiment runs."""
 
+import importlib.util
 import re
 from pathlib import Path
+from types import ModuleType
 
 from groupps import checkpoint
 from groupps.experiments.reproduce import EXPERIMENTS
@@ -11,6 +13,14 @@ from groupps.experiments.scaling import FAMILIES, STUDIES, methods
 ROOT = Path(__file__).parents[1]
 PAGES = [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md"))]
 TEXT = {page.name: " ".join(page.read_text().split()) for page in PAGES}  # lines joined
+
+
+def script(name: str) -> ModuleType:
+    """The module of ``scripts/<name>.py``, which is not a package."""
+    spec = importlib.util.spec_from_file_location(name, ROOT / "scripts" / f"{name}.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
 
 
 def method_count(name: str) -> int:
@@ -36,11 +46,7 @@ def test_every_stated_method_count_of_an_experiment_is_the_one_it_runs():
 
 
 def test_the_exploration_pages_tables_are_the_generated_ones():
-    import importlib.util
-
-    spec = importlib.util.spec_from_file_location("profile_table", ROOT / "scripts" / "profile_table.py")
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
+    module = script("profile_table")
     page = (ROOT / "docs" / "exploration.md").read_text()
     start = page.index(module.START) + len(module.START)
     assert page[start : page.index(module.END, start)] == "\n" + module.table()
@@ -55,13 +61,9 @@ def test_the_exploration_pages_tables_are_the_generated_ones():
 
 
 def test_the_locomotion_pages_ars_table_and_verdicts_are_generated_from_the_summary():
-    import importlib.util
-
     from groupps.experiments.store import read_csv
 
-    spec = importlib.util.spec_from_file_location("summary_table", ROOT / "scripts" / "summary_table.py")
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
+    module = script("summary_table")
     rows = read_csv(ROOT / "benchmarks" / "results" / "locomotion-ars-budgets-summary.csv")
     page = (ROOT / "docs" / "locomotion.md").read_text()
     assert module.locomotion_table(rows) in page
@@ -97,3 +99,14 @@ def test_the_valley_pages_ablation_tables_are_the_results_files():
 def test_the_fig4_pages_table_with_the_flat_directions_is_the_results_file():
     page = (ROOT / "docs" / "fig4.md").read_text()
     assert (ROOT / "benchmarks" / "results" / "fig4-flat.md").read_text().strip() in page
+
+
+def test_the_groups_pages_tables_are_generated_from_the_summaries():
+    from groupps.experiments.store import read_csv
+
+    module = script("summary_table")
+    page = (ROOT / "docs" / "groups.md").read_text()
+    fig5 = ("", "groups-progress-", "groups-curvature-", "groups-unmirrored-", "groups-flat-")
+    fig6 = ("", "groups-unmirrored-", "groups-flat-")
+    for name in [*(f"fig5-{p}summary.csv" for p in fig5), *(f"fig6-{p}summary.csv" for p in fig6)]:
+        assert module.experiment_table(read_csv(ROOT / "benchmarks" / "results" / name)) in page, name

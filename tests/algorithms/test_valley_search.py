@@ -6,20 +6,17 @@ import numpy as np
 import pytest
 
 from groupps.algorithms import make_optimizer
+from groupps.algorithms.groups import profile as groups_profile
 from groupps.tasks import make_task
 
-BUILT_ON_THE_DEFAULT = ("default", "unmirrored", "memory", "progress")
+BUILT_ON_THE_DEFAULT = ("default", "unmirrored", "memory", "progress", "curvature", "flat")
 
 
-RECOMMENDED_SETTINGS = {"path_rate": 0.03, "flat_share": 0.1}
-"""The settings ``docs/valley.md`` recommends on a valley, with the ``curvature`` profile."""
-
-
-def mean_errors(profile, condition, seed, updates=30, **settings):
+def mean_errors(profile, condition, seed, updates=30):
     task = make_task("valley-36", {"condition": condition})
     opt = make_optimizer(
         "groups", task.features, task.groupings["true"], profile=profile, seed=seed,
-        exploration_scale=task.exploration_scale, **settings,
+        exploration_scale=task.exploration_scale,
     )  # fmt: skip
     errors = [task.evaluate(opt.mean)["relative_error"]]
     for _ in range(updates):
@@ -38,8 +35,6 @@ def test_the_mean_never_runs_away_from_its_start_on_the_valley(profile, conditio
     )
 
 
-@pytest.mark.parametrize("condition", [30.0, 100.0])
-def test_nor_with_the_pairs_flat_directions(condition):
-    errors = [mean_errors("curvature", condition, s, **RECOMMENDED_SETTINGS) for s in range(10)]
-    worst = max(float(np.max(e[1:] / e[0])) for e in errors)
-    assert worst <= 1.5, f"at condition {condition}: the mean's error reached {worst:.2f} x its start"
+def test_the_flat_profile_is_the_setting_the_valley_study_measured():
+    """``docs/valley.md`` measured ``flat`` as ``curvature`` with these two settings."""
+    assert groups_profile("flat") == groups_profile("curvature").replace(path_rate=0.03, flat_share=0.1)

@@ -210,6 +210,15 @@ CURVATURE: dict[str, Any] = {**PROGRESS, "path_share": "curvature"}
 valley and none on a bowl that curves alike in every direction, where a fixed share costs (the
 ``curvature`` profiles of GrouPS and PePPEr)."""
 
+FLAT: dict[str, Any] = {**CURVATURE, "path_rate": 0.03, "flat_share": 0.1}
+"""`CURVATURE` with a slower path (``path_rate=0.03``) and a tenth of the memory from the directions
+the mirrored pairs measure flattest (``flat_share=0.1``, `groupps.algorithms.pair_curvature`), so
+that the exploration widens along a valley before the search has moved along it: the settings
+``docs/valley.md`` recommends on a landscape with valleys (the ``flat`` profiles of GrouPS and
+PePPEr). Measured against the default, it wins on the valleys and is level or ahead elsewhere;
+against ``curvature`` at the same path rate it costs a redundant arm (``bimanual-25``) after
+1000 iterations."""
+
 
 LatentConfigT = TypeVar("LatentConfigT", bound="LatentSearchConfig")
 
@@ -237,7 +246,9 @@ def search_profiles(
     - ``progress``: the default with the levers that let the latent space learn the direction of
       progress (`PROGRESS`);
     - ``curvature``: ``progress`` with the path's share set by the curvature along it
-      (`CURVATURE`).
+      (`CURVATURE`);
+    - ``flat``: ``curvature`` with a slower path and a share of the memory from the directions the
+      mirrored pairs measure flattest (`FLAT`).
     """
     classic_config = default.replace(**CLASSIC_EXPLORATION, **classic)
     unmirrored = default.replace(mirrored=False)
@@ -251,6 +262,7 @@ def search_profiles(
         "memory": unmirrored.replace(memory_shrinkage=False),
         "progress": default.replace(**PROGRESS),
         "curvature": default.replace(**CURVATURE),
+        "flat": default.replace(**FLAT),
     }
 
 
