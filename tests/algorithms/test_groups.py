@@ -152,8 +152,12 @@ def test_registry(task):
         ValueError, match="unknown algorithm 'sgd'; known: groups, pepper, power, enac, cmaes"
     ):
         make_optimizer("sgd", task.features, task.groupings["one"])
-    with pytest.raises(ValueError, match="unknown profile 'fast'; known: paper, default"):
+    with pytest.raises(
+        ValueError, match=r"unknown profile 'fast' \(did you mean 'flat'\?\); known: paper, default"
+    ):
         make_optimizer("groups", task.features, task.groupings["one"], profile="fast")
+    with pytest.raises(ValueError, match="unknown profile 'speedy'; known: paper, default"):
+        make_optimizer("groups", task.features, task.groupings["one"], profile="speedy")
 
 
 def _scaled_run(scale, relative_priors, iterations=12):
