@@ -182,6 +182,12 @@ STUDIES: dict[str, tuple[Method, ...]] = {
             for share in (0.1, 0.2, 0.5)
         ),
         (
+            "GrouPS curvature, path rate 0.03 + the pairs' flat directions at 0.1 gated by the path",
+            "groups",
+            "curvature",
+            {"path_rate": 0.03, "flat_share": 0.1, "flat_gate": "path"},
+        ),
+        (
             "GrouPS curvature, path rate 0.03 + the pairs' flat directions + TPA",
             "groups",
             "curvature",

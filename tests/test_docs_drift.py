@@ -93,6 +93,7 @@ def test_the_valley_pages_ablation_tables_are_the_results_files():
         "flat-share-0.1-seeds10-19.md",
         "valley-groups-flat.md",
         "flat-share-0.1-1000.md",
+        "flat-gate.md",
     ):
         assert (ROOT / "benchmarks" / "results" / name).read_text().strip() in page, name
 

@@ -6,12 +6,15 @@ import numpy as np
 import pytest
 
 from groupps import GrouPS
-from groupps.algorithms.groups import GrouPSConfig
+from groupps.algorithms.groups import GrouPSConfig, profile
 from groupps.algorithms.pair_curvature import (
     FLAT_RATIO_CAP,
     MINIMUM_PAIRS,
+    PATH_GATE,
     PairCurvature,
     curvature_estimate,
+    path_concentration,
+    path_gate,
 )
 from groupps.algorithms.progress_path import EVIDENCE_RATE, FULL_SHARE_RATIO, NO_SHARE_RATIO
 from groupps.state import StateReader
@@ -187,3 +190,97 @@ def test_the_curvature_resumes_exactly_and_a_damaged_one_is_refused(tmp_path):
 def test_a_flat_share_outside_what_the_memory_can_give_is_refused(flat_share, path_weight):
     with pytest.raises(ValueError, match="flat_share must be in"):
         GrouPSConfig(flat_share=flat_share, path_weight=path_weight)
+
+
+def test_the_paths_concentration_in_the_flat_directions_worked_by_hand():
+    """D tr(F Pi) / tr(Pi) with D = 4: a path along F's one direction gives D, a path spread alike
+    over the joints 1, a path half in F's direction 2, a path outside it 0; the gate is linear
+    between its two ends."""
+    flat = np.diag([1.0, 0.0, 0.0, 0.0])
+    assert path_concentration(flat, np.diag([3.0, 0.0, 0.0, 0.0])) == pytest.approx(4.0)
+    assert path_concentration(flat, 2.0 * np.eye(4)) == pytest.approx(1.0)
+    assert path_concentration(flat, np.diag([1.0, 1.0, 0.0, 0.0])) == pytest.approx(2.0)
+    assert path_concentration(flat, np.diag([0.0, 1.0, 1.0, 0.0])) == 0.0
+    low, high = PATH_GATE
+    gates = [path_gate(q) for q in (0.0, low, (low + high) / 2, high, 10.0)]
+    assert gates == pytest.approx([0, 0, 0.5, 1, 1])
+
+
+def test_the_concentration_equals_the_path_projected_on_each_flat_direction():
+    """Against the sum over F's eigenvectors of the path's columns projected on them, in the
+    features' metric: sum_i g_i |v_i^T P L|^2 (L L^T = C), at random F and P."""
+    vectors = np.linalg.qr(RNG.standard_normal((D, D)))[0]
+    gains = RNG.uniform(0, 1, D)
+    flat = (vectors * (gains / gains.sum())) @ vectors.T
+    path = RNG.standard_normal((D, P))
+    projected = vectors.T @ path @ np.linalg.cholesky(METRIC)  # (D, p): v_i^T P L
+    along = np.sum(gains / gains.sum() * np.sum(projected**2, axis=1))
+    total = np.sum((path @ np.linalg.cholesky(METRIC)) ** 2)
+    assert path_concentration(flat, path @ METRIC @ path.T) == pytest.approx(D * along / total)
+
+
+def test_a_concentration_of_moments_that_do_not_fit_is_refused():
+    with pytest.raises(ValueError, match="square of one size"):
+        path_concentration(np.eye(3) / 3, np.eye(4))
+    with pytest.raises(ValueError, match="positive trace"):
+        path_concentration(np.eye(3) / 3, np.zeros((3, 3)))
+
+
+def blind_to_half_the_joints(flat_gate, iterations, seed=0):
+    """GrouPS (flat profile) on a cost that ignores joints 4 to 7 of 8: a null space as flat as a
+    valley's floor, along which the search does not move. Returns the optimiser and, per
+    iteration, the path's concentration in the flat directions (None before there are any)."""
+    target = np.random.default_rng(3).standard_normal((4, problems.PHI.shape[1]))
+    config = profile("flat").replace(flat_gate=flat_gate, initial_variance=0.1)
+    opt = GrouPS(problems.PHI, [[0, 1, 2, 3], [4, 5, 6, 7]], config, seed=seed)
+    metric = problems.PHI.T @ problems.PHI
+    concentrations = []
+    for _ in range(iterations):
+        k = opt.ask()
+        opt.tell(k, np.exp(-np.sum((k[:, :4] - target) ** 2, axis=(1, 2)) / 4))
+        flat = opt._curvature.flat_moment()
+        path = opt._path.vector @ metric @ opt._path.vector.T
+        concentrations.append(None if flat is None else path_concentration(flat, path))
+    return opt, concentrations
+
+
+def test_the_path_gate_closes_on_a_null_space_and_stays_open_on_the_valley():
+    """The premise of ``flat_gate="path"``: the pairs find the ignored joints flattest (nine
+    tenths of the flat moment), but the path hardly lies along them (median concentration over
+    iterations 34 to 80 below the gate's lower end), while on `valley-36` it lies along the flat
+    directions (above the upper end from the 15th iteration to the 60th)."""
+    opt, concentrations = blind_to_half_the_joints("path", 80)
+    assert np.trace(opt._curvature.flat_moment()[4:, 4:]) > 0.9
+    assert np.median(concentrations[33:]) < PATH_GATE[0]
+    task, valley = problems.run_on_valley("flat", 0, flat_gate="path")
+    metric = task.features.T @ task.features
+    for iteration in range(60):
+        k = valley.ask()
+        valley.tell(k, task.returns(k))
+        if iteration >= 14:
+            path = valley._path.vector @ metric @ valley._path.vector.T
+            assert path_concentration(valley._curvature.flat_moment(), path) > PATH_GATE[1]
+
+
+def test_the_gate_acts_only_after_the_paths_memory():
+    """Up to iteration 1 / path_rate (33 at the flat profile's 0.03) the gated search is the
+    ungated one; after it, where the path is not along the flat directions, they part."""
+    gated, _ = blind_to_half_the_joints("path", 33)
+    ungated, _ = blind_to_half_the_joints("none", 33)
+    np.testing.assert_array_equal(gated.mean, ungated.mean)
+    gated, _ = blind_to_half_the_joints("path", 40)
+    ungated, _ = blind_to_half_the_joints("none", 40)
+    assert not np.array_equal(gated.mean, ungated.mean)
+
+
+@pytest.mark.parametrize(
+    ("settings", "message"),
+    [
+        ({"flat_gate": "path", "flat_share": 0.1}, "needs the evolution path"),
+        ({"flat_gate": "path", "path_weight": 0.2}, "needs the evolution path"),
+        ({"flat_gate": "paths", "path_weight": 0.2, "flat_share": 0.1}, "flat_gate"),
+    ],
+)
+def test_a_gate_without_its_path_or_an_unknown_gate_is_refused(settings, message):
+    with pytest.raises(ValueError, match=message):
+        GrouPSConfig(**settings)

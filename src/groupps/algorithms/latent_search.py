@@ -15,7 +15,7 @@ from numpy.typing import ArrayLike, NDArray
 from groupps.algorithms import vb
 from groupps.algorithms.base import PAPER_VARIANCE, Config, Optimizer
 from groupps.algorithms.memory import StepMemory
-from groupps.algorithms.pair_curvature import PairCurvature
+from groupps.algorithms.pair_curvature import PairCurvature, path_concentration, path_gate
 from groupps.algorithms.progress_path import ProgressPath, pair_regression
 from groupps.algorithms.step_size import (
     CumulativeStepSize,
@@ -125,6 +125,12 @@ class LatentSearchConfig(Config):
         moment's directions than elsewhere. 0 (the default) measures nothing. Without mirrored
         pairs among the told controllers or with state features nothing is measured, and until
         a direction is measured flatter than average the steps keep the share
+    flat_gate
+        ``"none"``, or ``"path"``: from iteration ``1 / path_rate`` on (the path's memory), the
+        flat share is let through only as far as the evolution path lies along the flat
+        directions (`groupps.algorithms.pair_curvature.path_gate`), so that it goes to a valley's
+        floor, where the search moves, and not to a null space, which is as flat but where it
+        does not. Needs the path (``path_weight > 0``) and ``flat_share > 0``
     state_fit
         with state features (``features`` given to `tell`):
         ``"controllers"`` fits the kept controllers in the mean metric of the features they saw
@@ -154,6 +160,7 @@ class LatentSearchConfig(Config):
     path_rate: float = 0.1
     path_share: str = "fixed"
     flat_share: float = 0.0
+    flat_gate: str = "none"
     state_fit: str = "controllers"
 
     def __post_init__(self) -> None:
@@ -170,10 +177,16 @@ class LatentSearchConfig(Config):
         check_choice("mean_start", self.mean_start, ("previous", "kept"))
         check_choice("memory_centre", self.memory_centre, ("fitted", "previous"))
         check_choice("path_share", self.path_share, ("fixed", "curvature"))
+        check_choice("flat_gate", self.flat_gate, ("none", "path"))
         if not (isinstance(self.path_weight, int | float) and 0 <= self.path_weight < 1):
             raise ValueError(f"path_weight must be in [0, 1), got {self.path_weight!r}")
         if not (isinstance(self.flat_share, int | float) and 0 <= self.flat_share < 1 - self.path_weight):
             raise ValueError(f"flat_share must be in [0, 1 - path_weight), got {self.flat_share!r}")
+        if self.flat_gate == "path" and not (self.path_weight > 0 and self.flat_share > 0):
+            raise ValueError(
+                "flat_gate='path' needs the evolution path and the flat share (path_weight > 0 and "
+                f"flat_share > 0), got path_weight={self.path_weight!r}, flat_share={self.flat_share!r}"
+            )
         if not (isinstance(self.path_rate, int | float) and 0 < self.path_rate <= 1):
             raise ValueError(f"path_rate must be in (0, 1], got {self.path_rate!r}")
         if self.memory is not None and not (
@@ -399,6 +412,7 @@ class LatentSearch(Optimizer):
             centre = previous if self.config.memory_centre == "previous" else post.m_mean
             steps = self._centred(data, k - centre, index, weights, features)
             stand_ins = []
+            path_moment: Array | None = None
             if self._path is not None:
                 share = self.config.path_weight
                 if self.config.path_share == "curvature":  # along the path that drew these rollouts
@@ -409,7 +423,7 @@ class LatentSearch(Optimizer):
                 path_moment = self._path_moment(self._path.vector, k, data, index, weights, features)
                 stand_ins.append((path_moment, share))
             if self._curvature is not None:
-                stand_ins += self._flat_moment(drawn_steps, r, data, steps)
+                stand_ins += self._flat_moment(drawn_steps, r, data, steps, path_moment)
             post = self._fit_spread(steps, self._memory, stand_ins)
         self.w = self.config.resize * post.w_mean
         self.tau = post.tau_mean / self.config.resize
@@ -473,13 +487,14 @@ class LatentSearch(Optimizer):
         return None if pairs is None else pair_regression(*pairs, path_moment)
 
     def _flat_moment(
-        self, steps: Array, r: Array, data: vb.GFAData, kept: vb.GFAData
+        self, steps: Array, r: Array, data: vb.GFAData, kept: vb.GFAData, path_moment: Array | None
     ) -> list[tuple[Array, float]]:
         """The `PairCurvature` updated with the `_mirrored_pairs` among the told steps (H, D, p)
         around the M that drew them, whitened by the covariance that drew them (TPA's pair, not
         drawn from it, left out), and its flat moment at the trace of the ``kept`` steps' moment
-        with the share of ``flat_share`` it earns: a list of that one stand-in for the memory, or
-        none yet."""
+        with the share of ``flat_share`` it earns (let through by the ``path_moment``, the
+        advanced path's (D, D), under ``flat_gate="path"``): a list of that one stand-in for the
+        memory, or none yet."""
         assert self._curvature is not None
         pairs = self._mirrored_pairs(steps, r, data)
         if pairs is not None:
@@ -490,7 +505,11 @@ class LatentSearch(Optimizer):
         moment = self._curvature.flat_moment()
         if moment is None:
             return []
-        return [(np.trace(kept.step_moment()) * moment, self._curvature.share(self.config.flat_share))]
+        share = self._curvature.share(self.config.flat_share)
+        if self.config.flat_gate == "path" and self.iteration >= round(1 / self.config.path_rate):
+            assert path_moment is not None
+            share *= path_gate(path_concentration(moment, path_moment))
+        return [(np.trace(kept.step_moment()) * moment, share)]
 
     def _shift_sample_size(self, steps: Array, index: NDArray[np.intp], weights: Array) -> float:
         """mu_eff of the mean's shift for CSA, from the weights of the kept rows ``index`` of the

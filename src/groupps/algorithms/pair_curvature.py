@@ -106,6 +106,47 @@ def curvature_estimate(
     )
 
 
+PATH_GATE = (1.5, 2.5)
+"""The `path_concentration` at which `path_gate` opens: closed at or below the first, open at or
+above the second. Set from one seed's traces, where the concentration is 3 to 8 from the 10th
+iteration on `valley-36` and 1.2 to 1.5 over 1000 iterations on `bimanual-25`, then measured on
+10 seeds (``docs/valley.md``)."""
+
+
+def path_concentration(flat_moment: Array, path_moment: Array) -> float:
+    """``D tr(F Pi) / tr(Pi)``: how much more of the evolution path's spread lies along the flat
+    moment's directions than along a random direction's, 1 for a path spread alike over the
+    joints and up to D times F's largest eigenvalue.
+
+    Parameters
+    ----------
+    flat_moment
+        (D, D) F, positive semi-definite with trace 1 (`PairCurvature.flat_moment`)
+    path_moment
+        (D, D) Pi, the path's moment over the joints (``P C P^T``), positive semi-definite and
+        not zero
+    """
+    d = flat_moment.shape[0]
+    if flat_moment.shape != (d, d) or path_moment.shape != (d, d):
+        raise ValueError(
+            f"flat_moment and path_moment must be square of one size, got {flat_moment.shape} and "
+            f"{path_moment.shape}"
+        )
+    total = float(np.trace(path_moment))
+    if not total > 0.0:
+        raise ValueError(f"the path's moment must have a positive trace, got {total}")
+    return d * float(np.trace(flat_moment @ path_moment)) / total
+
+
+def path_gate(concentration: float) -> float:
+    """The part of the flat share a `path_concentration` lets through: 0 at or below
+    ``PATH_GATE[0]``, 1 at or above ``PATH_GATE[1]``, linear between. On a valley the search
+    moves along the flat directions; on a null space (a redundant arm's joints) they are as flat
+    but the search does not move along them, and exploring there gains nothing."""
+    low, high = PATH_GATE
+    return float(np.clip((concentration - low) / (high - low), 0.0, 1.0))
+
+
 FLAT_EVIDENCE_RATE = 0.1
 """The rate at which `PairCurvature`'s evidence forgets the iterations' regressions (the evolution
 path's default rate)."""
