@@ -36,5 +36,7 @@ def test_the_mean_never_runs_away_from_its_start_on_the_valley(profile, conditio
 
 
 def test_the_flat_profile_is_the_setting_the_valley_study_measured():
-    """``docs/valley.md`` measured ``flat`` as ``curvature`` with these two settings."""
-    assert groups_profile("flat") == groups_profile("curvature").replace(path_rate=0.03, flat_share=0.1)
+    """``docs/valley.md`` measured ``flat`` as ``curvature`` with these three settings."""
+    assert groups_profile("flat") == groups_profile("curvature").replace(
+        path_rate=0.03, flat_share=0.1, flat_gate="path"
+    )

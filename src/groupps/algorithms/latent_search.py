@@ -123,8 +123,9 @@ class LatentSearchConfig(Config):
         ``path_weight`` (their sum below 1) and is earned as the path's is under
         ``path_share="curvature"``: by how much less the next iteration's pairs curve over the
         moment's directions than elsewhere. 0 (the default) measures nothing. Without mirrored
-        pairs among the told controllers or with state features nothing is measured, and until
-        a direction is measured flatter than average the steps keep the share
+        pairs among the told controllers, or with ``state_fit="actions"``, nothing is measured;
+        with state features the pairs are read in the kept rollouts' mean metric of the features.
+        Until a direction is measured flatter than average the steps keep the share
     flat_gate
         ``"none"``, or ``"path"``: from iteration ``1 / path_rate`` on (the path's memory), the
         flat share is let through only as far as the evolution path lies along the flat
@@ -223,14 +224,14 @@ CURVATURE: dict[str, Any] = {**PROGRESS, "path_share": "curvature"}
 valley and none on a bowl that curves alike in every direction, where a fixed share costs (the
 ``curvature`` profiles of GrouPS and PePPEr)."""
 
-FLAT: dict[str, Any] = {**CURVATURE, "path_rate": 0.03, "flat_share": 0.1}
+FLAT: dict[str, Any] = {**CURVATURE, "path_rate": 0.03, "flat_share": 0.1, "flat_gate": "path"}
 """`CURVATURE` with a slower path (``path_rate=0.03``) and a tenth of the memory from the directions
-the mirrored pairs measure flattest (``flat_share=0.1``, `groupps.algorithms.pair_curvature`), so
-that the exploration widens along a valley before the search has moved along it: the settings
-``docs/valley.md`` recommends on a landscape with valleys (the ``flat`` profiles of GrouPS and
-PePPEr). Measured against the default, it wins on the valleys and is level or ahead elsewhere;
-against ``curvature`` at the same path rate it costs a redundant arm (``bimanual-25``) after
-1000 iterations."""
+the mirrored pairs measure flattest (``flat_share=0.1``, `groupps.algorithms.pair_curvature`), let
+through as far as the path runs along them (``flat_gate="path"``), so that the exploration widens
+along a valley's floor before the search has moved far along it, and not along a redundant arm's
+null space: the settings ``docs/valley.md`` recommends on a landscape with valleys (the ``flat``
+profiles of GrouPS and PePPEr). Measured against the default, it wins on the valleys and is level
+or ahead elsewhere."""
 
 
 LatentConfigT = TypeVar("LatentConfigT", bound="LatentSearchConfig")
@@ -261,7 +262,7 @@ def search_profiles(
     - ``curvature``: ``progress`` with the path's share set by the curvature along it
       (`CURVATURE`);
     - ``flat``: ``curvature`` with a slower path and a share of the memory from the directions the
-      mirrored pairs measure flattest (`FLAT`).
+      mirrored pairs measure flattest, gated by the path (`FLAT`).
     """
     classic_config = default.replace(**CLASSIC_EXPLORATION, **classic)
     unmirrored = default.replace(mirrored=False)
