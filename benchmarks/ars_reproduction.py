@@ -9,11 +9,12 @@ and a bias: V2) with the paper's V2-t hyperparameters
 episodes ARS V2-t needed on average in the paper's Table 1
 (:data:`~groupps.experiments.locomotion.ARS_TABLE_1`). ``--variants v1-t`` runs the same on raw
 observations (``normalise=False``, ARS V1-t, with the same hyperparameters), ``v2-t-no-bias`` on
-the normalised observations without the constant feature (``bias=False``: ARS's policy class). The sweeps are
-resumable in ``--out``. Per seed it records the training episodes until the noise-free mean policy
-first reaches the paper's threshold (as ``reproduce locomotion`` counts them) and the
-final and best returns, to ``benchmarks/results/ars-reproduction.csv``, and a table per environment
-to ``ars-reproduction.md``.
+the normalised observations without the constant feature (``bias=False``: ARS's policy class),
+``v2-t-long`` as ``v2-t`` for five times the paper's count (do the seeds that miss get there
+later?). The sweeps are resumable in ``--out``. Per seed it records the training episodes until
+the noise-free mean policy first reaches the paper's threshold (as ``reproduce locomotion`` counts
+them) and the final and best returns, to ``benchmarks/results/ars-reproduction.csv``, and a table
+per environment to ``ars-reproduction.md``.
 """
 
 from __future__ import annotations
@@ -30,22 +31,31 @@ from groupps.experiments.locomotion import ARS_HYPERPARAMETERS, ARS_TABLE_1, run
 from groupps.experiments.runner import NO_GROUPING, RunSpec, SweepOptions, run_sweep
 
 RESULTS = Path(__file__).parent / "results"
-LABELS = {"v2-t": "V2-t", "v1-t": "V1-t", "v2-t-no-bias": "V2-t without the bias"}
+LABELS = {
+    "v2-t": "V2-t",
+    "v2-t-long": "V2-t, five times the episodes",
+    "v1-t": "V1-t",
+    "v2-t-no-bias": "V2-t without the bias",
+}
 OPTIONS: dict[str, dict[str, object]] = {
     "v2-t": {},
+    "v2-t-long": {},
     "v1-t": {"normalise": False},
     "v2-t-no-bias": {"bias": False},
 }
 """The task options of each variant: V1 acts on raw observations; ``v2-t-no-bias`` on the normalised
 ones alone, without the constant feature (ARS's own policies have no bias). The environment's
 ``shift`` joins them where it has one."""
+BUDGET = {"v2-t-long": 5}
+"""The variants' training episodes as a multiple of the paper's average count of V2-t (2 without)."""
 
 
 def sweep(env_id: str, variant: str, seeds: int) -> list[RunSpec]:
-    """ARS's runs on one environment, for twice the paper's average episode count of V2-t."""
+    """ARS's runs on one environment, for twice the paper's average episode count of V2-t (`BUDGET`
+    times it for the variants there)."""
     ars = ARS_HYPERPARAMETERS[env_id]
     rollouts = 2 * ars.directions
-    iterations = -(-2 * ARS_TABLE_1[env_id].ars_episodes // rollouts)
+    iterations = -(-BUDGET.get(variant, 2) * ARS_TABLE_1[env_id].ars_episodes // rollouts)
     settings = json.dumps(ars.settings())
     options = {**OPTIONS[variant], **ars.task_options()}
     return [
@@ -142,7 +152,7 @@ def variant_line(per_seed: list[dict[str, object]], env_id: str, variant: str) -
     each = " ".join("-" if n is None else str(n) for n in reached)
     return (
         f"| {env_id} | ARS {LABELS[variant]} | {bench.threshold:g} | {bench.ars_episodes}"
-        f" | {2 * bench.ars_episodes} | {len(hits)} of {len(mine)}"
+        f" | {mine[0]['episodes']} | {len(hits)} of {len(mine)}"
         f" | {np.median(hits) if hits else '-'} | {each}"
         f" | {finals.mean():.0f} ± {finals.std():.0f} | {best.mean():.0f} |"
     )
