@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import argparse
 import json
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -31,33 +32,38 @@ from groupps.experiments.locomotion import ARS_HYPERPARAMETERS, ARS_TABLE_1, run
 from groupps.experiments.runner import NO_GROUPING, RunSpec, SweepOptions, run_sweep
 
 RESULTS = Path(__file__).parent / "results"
-LABELS = {
-    "v2-t": "V2-t",
-    "v2-t-long": "V2-t, five times the episodes",
-    "v1-t": "V1-t",
-    "v2-t-no-bias": "V2-t without the bias",
+
+
+@dataclass(frozen=True)
+class Variant:
+    """How a variant differs from ARS V2-t as the paper ran it: its label in the tables, the task
+    options it adds (V1 acts on raw observations; ``v2-t-no-bias`` on the normalised ones alone,
+    without the constant feature: ARS's own policies have no bias; the environment's ``shift``
+    joins them where it has one) and its training episodes as a multiple of the paper's average
+    count of V2-t."""
+
+    label: str
+    options: dict[str, object] = field(default_factory=dict)
+    budget: int = 2
+
+
+VARIANTS = {
+    "v2-t": Variant("V2-t"),
+    "v2-t-long": Variant("V2-t, five times the episodes", budget=5),
+    "v1-t": Variant("V1-t", {"normalise": False}),
+    "v2-t-no-bias": Variant("V2-t without the bias", {"bias": False}),
 }
-OPTIONS: dict[str, dict[str, object]] = {
-    "v2-t": {},
-    "v2-t-long": {},
-    "v1-t": {"normalise": False},
-    "v2-t-no-bias": {"bias": False},
-}
-"""The task options of each variant: V1 acts on raw observations; ``v2-t-no-bias`` on the normalised
-ones alone, without the constant feature (ARS's own policies have no bias). The environment's
-``shift`` joins them where it has one."""
-BUDGET = {"v2-t-long": 5}
-"""The variants' training episodes as a multiple of the paper's average count of V2-t (2 without)."""
+"""The variants, in the tables' order."""
 
 
 def sweep(env_id: str, variant: str, seeds: int) -> list[RunSpec]:
-    """ARS's runs on one environment, for twice the paper's average episode count of V2-t (`BUDGET`
-    times it for the variants there)."""
+    """ARS's runs on one environment, for the variant's multiple of the paper's average episode
+    count of V2-t."""
     ars = ARS_HYPERPARAMETERS[env_id]
     rollouts = 2 * ars.directions
-    iterations = -(-BUDGET.get(variant, 2) * ARS_TABLE_1[env_id].ars_episodes // rollouts)
+    iterations = -(-VARIANTS[variant].budget * ARS_TABLE_1[env_id].ars_episodes // rollouts)
     settings = json.dumps(ars.settings())
-    options = {**OPTIONS[variant], **ars.task_options()}
+    options = {**VARIANTS[variant].options, **ars.task_options()}
     return [
         RunSpec(
             task=f"gym-state:{env_id}",
@@ -81,7 +87,7 @@ def main() -> None:
     )
     parser.add_argument("--seeds", type=int, default=5)
     parser.add_argument("--workers", type=int, default=2)
-    parser.add_argument("--variants", nargs="+", default=["v2-t"], choices=list(LABELS))
+    parser.add_argument("--variants", nargs="+", default=["v2-t"], choices=list(VARIANTS))
     parser.add_argument("--out", type=Path, default=Path("runs/ars-reproduction"))
     args = parser.parse_args()
     ran = [(e, v) for e in args.environments for v in args.variants]
@@ -120,10 +126,10 @@ def main() -> None:
 
 
 def _variants(per_seed: list[dict[str, object]]) -> list[tuple[str, str]]:
-    """The (environment, variant) pairs of the rows, in order of `LABELS` within each environment."""
+    """The (environment, variant) pairs of the rows, in order of `VARIANTS` within each environment."""
     pairs = {(str(r["environment"]), str(r["variant"])) for r in per_seed}
     environments = dict.fromkeys(str(r["environment"]) for r in per_seed)
-    return [(e, v) for e in environments for v in LABELS if (e, v) in pairs]
+    return [(e, v) for e in environments for v in VARIANTS if (e, v) in pairs]
 
 
 def _seeds(
@@ -151,7 +157,7 @@ def variant_line(per_seed: list[dict[str, object]], env_id: str, variant: str) -
     best = np.array([float(r["best_return"]) for r in mine])
     each = " ".join("-" if n is None else str(n) for n in reached)
     return (
-        f"| {env_id} | ARS {LABELS[variant]} | {bench.threshold:g} | {bench.ars_episodes}"
+        f"| {env_id} | ARS {VARIANTS[variant].label} | {bench.threshold:g} | {bench.ars_episodes}"
         f" | {mine[0]['episodes']} | {len(hits)} of {len(mine)}"
         f" | {np.median(hits) if hits else '-'} | {each}"
         f" | {finals.mean():.0f} ± {finals.std():.0f} | {best.mean():.0f} |"
@@ -179,7 +185,7 @@ def beside_the_study(per_seed: list[dict[str, object]]) -> list[str]:
             hits = [n for n in reached if n is not None]
             median = f"{np.median(hits):g}" if hits else "-"
             lines.append(
-                f"| {env_id} | ARS {LABELS[variant]}, run here | {mine[0]['episodes']}"
+                f"| {env_id} | ARS {VARIANTS[variant].label}, run here | {mine[0]['episodes']}"
                 f" | {len(hits)} of {len(mine)} | {median} |"
             )
     return lines

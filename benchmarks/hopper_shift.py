@@ -84,7 +84,7 @@ def main() -> None:
     rows += earlier + new
     RESULTS.mkdir(exist_ok=True)
     store.write_csv(summary, rows, list(rows[0]))
-    print(f"wrote {RESULTS / 'hopper-shift-summary.csv'}")
+    print(f"wrote {summary}")
 
 
 if __name__ == "__main__":

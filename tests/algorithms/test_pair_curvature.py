@@ -229,19 +229,21 @@ def test_a_concentration_of_moments_that_do_not_fit_is_refused():
 def blind_to_half_the_joints(flat_gate, iterations, seed=0):
     """GrouPS (flat profile) on a cost that ignores joints 4 to 7 of 8: a null space as flat as a
     valley's floor, along which the search does not move. Returns the optimiser and, per
-    iteration, the path's concentration in the flat directions (None before there are any)."""
+    iteration, the path's concentration in the flat directions (None before there are any) and
+    the mean after the update."""
     target = np.random.default_rng(3).standard_normal((4, problems.PHI.shape[1]))
     config = profile("flat").replace(flat_gate=flat_gate, initial_variance=0.1)
     opt = GrouPS(problems.PHI, [[0, 1, 2, 3], [4, 5, 6, 7]], config, seed=seed)
     metric = problems.PHI.T @ problems.PHI
-    concentrations = []
+    concentrations, means = [], []
     for _ in range(iterations):
         k = opt.ask()
         opt.tell(k, np.exp(-np.sum((k[:, :4] - target) ** 2, axis=(1, 2)) / 4))
         flat = opt._curvature.flat_moment()
         path = opt._path.vector @ metric @ opt._path.vector.T
         concentrations.append(None if flat is None else path_concentration(flat, path))
-    return opt, concentrations
+        means.append(opt.mean)
+    return opt, concentrations, means
 
 
 def test_the_path_gate_closes_on_a_null_space_and_stays_open_on_the_valley():
@@ -249,7 +251,7 @@ def test_the_path_gate_closes_on_a_null_space_and_stays_open_on_the_valley():
     tenths of the flat moment), but the path hardly lies along them (median concentration over
     iterations 34 to 80 below the gate's lower end), while on `valley-36` it lies along the flat
     directions (above the upper end from the 15th iteration to the 60th)."""
-    opt, concentrations = blind_to_half_the_joints("path", 80)
+    opt, concentrations, _ = blind_to_half_the_joints("path", 80)
     assert np.trace(opt._curvature.flat_moment()[4:, 4:]) > 0.9
     assert np.median(concentrations[33:]) < PATH_GATE[0]
     task, valley = problems.run_on_valley("flat", 0, flat_gate="path")
@@ -265,12 +267,10 @@ def test_the_path_gate_closes_on_a_null_space_and_stays_open_on_the_valley():
 def test_the_gate_acts_only_after_the_paths_memory():
     """Up to iteration 1 / path_rate (33 at the flat profile's 0.03) the gated search is the
     ungated one; after it, where the path is not along the flat directions, they part."""
-    gated, _ = blind_to_half_the_joints("path", 33)
-    ungated, _ = blind_to_half_the_joints("none", 33)
-    np.testing.assert_array_equal(gated.mean, ungated.mean)
-    gated, _ = blind_to_half_the_joints("path", 40)
-    ungated, _ = blind_to_half_the_joints("none", 40)
-    assert not np.array_equal(gated.mean, ungated.mean)
+    *_, gated = blind_to_half_the_joints("path", 40)
+    *_, ungated = blind_to_half_the_joints("none", 40)
+    np.testing.assert_array_equal(gated[32], ungated[32])  # after the 33rd update
+    assert not np.array_equal(gated[39], ungated[39])
 
 
 @pytest.mark.parametrize(
