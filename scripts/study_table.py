@@ -83,14 +83,20 @@ STUDIES = (
             task, grouping) for task, grouping in (("bimanual-50", "four"), ("synergy-120", "true"))),
     *(Study("Latent space pays off?", "valley.md",
             ("valley-summary", "valley-groups-progress-pepper-progress-summary",
-             f"valley-{CMA_MIRRORED}-summary"), task, "true", profile)
-      for task in ("valley-36", "valley-72") for profile in ("default", "progress")),
+             f"valley-{CMA_MIRRORED}-summary"), task, "true")
+      for task in ("valley-36", "valley-72")),
     Study("Leg lift", "leglift.md", ("leglift/summary", f"leglift-{CMA_MIRRORED}/summary"), "humanoid",
           "five"),
-    *(Study("Locomotion", "locomotion.md", ("locomotion-summary",), env, grouping, higher_is_better=True)
+    *(Study("Locomotion", "locomotion.md", ("locomotion-summary",), env, grouping, "es",
+            higher_is_better=True)
       for env, grouping in (("Swimmer-v5", "one"), ("Hopper-v5", "one"), ("HalfCheetah-v5", "legs"),
                             ("Walker2d-v5", "legs"))),
 )  # fmt: skip
+
+
+MEASURED_AT_ES = frozenset({"locomotion-summary"})
+"""Summaries measured when the default was what is now the ``es`` profile (up to 0.4): their
+GrouPS and PePPEr rows at ``default`` are read as ``es``."""
 
 
 def profiles_in(stem: str) -> dict[str, str]:
@@ -118,6 +124,8 @@ def results(stem: str) -> list[Result]:
             task = "humanoid" if stem.startswith("leglift") else "bimanual"
             mean, std = row[f"{metric}_mean@{last}"], row[f"{metric}_std@{last}"]
         profile = row.get("profile") or profiles.get(row["algorithm"], "default")
+        if stem in MEASURED_AT_ES and row["algorithm"] in ("groups", "pepper") and profile == "default":
+            profile = "es"
         seeds = int(row["seeds"])
         found.append(Result(task, row["algorithm"], row["grouping"], profile, seeds, float(mean), float(std)))
     return found

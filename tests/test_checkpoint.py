@@ -263,6 +263,22 @@ def test_a_checkpoint_from_before_a_setting_was_added_loads_as_it_was_made(tmp_p
     )
 
 
+def test_a_checkpoint_of_0_4_loads_with_the_levers_of_progress_off(tmp_path):
+    """0.4 wrote none of the settings of the levers of progress, which joined the default in 0.5:
+    its files ran without them, at the default of 0.4 (now the ``es`` profile)."""
+    from groupps.algorithms.groups import profile
+
+    GrouPS(TASK.features, TASK.groupings["four"], profile("es"), seed=0).save(tmp_path / "opt.ckpt")
+    added = ("mean_start", "path_weight", "path_rate", "path_share", "flat_share", "flat_gate")
+
+    def drop_added(state):
+        for name in added:
+            del state["config"][name]
+
+    rewrite(tmp_path / "opt.ckpt", drop_added)
+    assert GrouPS.load(tmp_path / "opt.ckpt").config == profile("es")
+
+
 def test_a_checkpoint_crafted_to_run_code_does_not_run_it(tmp_path):
     marker = tmp_path / "ran"
     payload = pickle.dumps(_Payload(marker))

@@ -231,11 +231,11 @@ def test_the_profile_help_is_built_from_the_registrys_declared_names_which_are_t
     assert all(entry.profile_names == tuple(entry.profiles) for entry in ALGORITHMS.values())
     text = profile_help()
     assert (
-        "paper for all but ars (also: groups classic, rotation, adaptive, unmirrored, memory, progress, "
-        "curvature and flat;" in text
+        "paper for all but ars (also: groups classic, rotation, adaptive, es, unmirrored, memory, "
+        "progress and curvature;" in text
     )
     assert (
-        "pepper classic, adaptive, unmirrored, memory, progress, curvature and flat; "
+        "pepper classic, adaptive, es, unmirrored, memory, progress and curvature; "
         "cmaes, sepcma and vkdcma mirrored; ars all)" in text
     )
 

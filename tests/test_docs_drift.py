@@ -92,16 +92,24 @@ def test_the_valley_pages_ablation_tables_are_the_results_files():
         "flat-share.md",
         "flat-share-0.1.md",
         "flat-share-0.1-seeds10-19.md",
-        "valley-groups-flat.md",
+        "valley-groups.md",
         "flat-share-0.1-1000.md",
         "flat-gate.md",
     ):
         assert (ROOT / "benchmarks" / "results" / name).read_text().strip() in page, name
 
 
-def test_the_fig4_pages_table_with_the_flat_directions_is_the_results_file():
+def test_the_fig4_pages_tables_are_generated_from_the_summaries():
+    from groupps.experiments.store import read_csv
+
+    module = script("summary_table")
     page = (ROOT / "docs" / "fig4.md").read_text()
-    assert (ROOT / "benchmarks" / "results" / "fig4-flat.md").read_text().strip() in page
+    for name in (
+        "fig4-summary.csv",
+        "fig4-groups-es-pepper-es-summary.csv",
+        "fig4-cmaes-mirrored-sepcma-mirrored-vkdcma-mirrored-summary.csv",
+    ):
+        assert module.experiment_table(read_csv(ROOT / "benchmarks" / "results" / name)) in page, name
 
 
 def test_the_groups_pages_tables_are_generated_from_the_summaries():
@@ -109,7 +117,7 @@ def test_the_groups_pages_tables_are_generated_from_the_summaries():
 
     module = script("summary_table")
     page = (ROOT / "docs" / "groups.md").read_text()
-    fig5 = ("", "groups-progress-", "groups-curvature-", "groups-unmirrored-", "groups-flat-")
-    fig6 = ("", "groups-unmirrored-", "groups-flat-")
+    fig5 = ("", "groups-es-", "groups-progress-", "groups-curvature-", "groups-unmirrored-")
+    fig6 = ("", "groups-es-", "groups-unmirrored-")
     for name in [*(f"fig5-{p}summary.csv" for p in fig5), *(f"fig6-{p}summary.csv" for p in fig6)]:
         assert module.experiment_table(read_csv(ROOT / "benchmarks" / "results" / name)) in page, name

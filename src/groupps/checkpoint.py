@@ -47,6 +47,11 @@ EARLIER_SETTINGS: dict[str, dict[str, Any]] = {
         "mean_start": "previous",
         "memory_centre": "fitted",
         "path_weight": 0.0,
+        # added after 0.4, off until they joined the default in 0.5
+        "path_rate": 0.1,
+        "path_share": "fixed",
+        "flat_share": 0.0,
+        "flat_gate": "none",
     },
     "GrouPSConfig": {"relative_priors": False},  # added in groupps 0.4
 }

@@ -153,9 +153,9 @@ def test_registry(task):
     ):
         make_optimizer("sgd", task.features, task.groupings["one"])
     with pytest.raises(
-        ValueError, match=r"unknown profile 'fast' \(did you mean 'flat'\?\); known: paper, default"
+        ValueError, match=r"unknown profile 'clasic' \(did you mean 'classic'\?\); known: paper, default"
     ):
-        make_optimizer("groups", task.features, task.groupings["one"], profile="fast")
+        make_optimizer("groups", task.features, task.groupings["one"], profile="clasic")
     with pytest.raises(ValueError, match="unknown profile 'speedy'; known: paper, default"):
         make_optimizer("groups", task.features, task.groupings["one"], profile="speedy")
 

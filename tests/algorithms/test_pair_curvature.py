@@ -139,12 +139,14 @@ def test_shapes_that_do_not_match_the_steps_are_named():
 
 
 def run_on_valley(iterations, flat_share=0.3):
-    return problems.run_on_valley("default", iterations, flat_share=flat_share)
+    """The flat share alone, on the ``es`` profile (no evolution path and no gate)."""
+    return problems.run_on_valley("es", iterations, flat_share=flat_share)
 
 
 def test_on_the_valley_the_pairs_find_the_synergies_and_the_flat_moment_enters_the_memory():
-    """valley-36 at the default profile: after 40 iterations the pairs' two flattest directions are
-    within 45 degrees of span(W*) (a random pair of directions in 36 dimensions is near 90); the
+    """valley-36 at the ``es`` profile with a flat share of 0.3: after 40 iterations the pairs' two
+    flattest directions are within 45 degrees of span(W*) (a random pair of directions in 36
+    dimensions is near 90); the
     memory holds three times as much of its spread there as without the flat share (which holds
     what an isotropic spread would, 2 / 36), and W has turned towards the valley."""
     task, opt = run_on_valley(40)
@@ -227,12 +229,12 @@ def test_a_concentration_of_moments_that_do_not_fit_is_refused():
 
 
 def blind_to_half_the_joints(flat_gate, iterations, seed=0):
-    """GrouPS (flat profile) on a cost that ignores joints 4 to 7 of 8: a null space as flat as a
+    """GrouPS (the default) on a cost that ignores joints 4 to 7 of 8: a null space as flat as a
     valley's floor, along which the search does not move. Returns the optimiser and, per
     iteration, the path's concentration in the flat directions (None before there are any) and
     the mean after the update."""
     target = np.random.default_rng(3).standard_normal((4, problems.PHI.shape[1]))
-    config = profile("flat").replace(flat_gate=flat_gate, initial_variance=0.1)
+    config = profile("default").replace(flat_gate=flat_gate, initial_variance=0.1)
     opt = GrouPS(problems.PHI, [[0, 1, 2, 3], [4, 5, 6, 7]], config, seed=seed)
     metric = problems.PHI.T @ problems.PHI
     concentrations, means = [], []
@@ -254,7 +256,7 @@ def test_the_path_gate_closes_on_a_null_space_and_stays_open_on_the_valley():
     opt, concentrations, _ = blind_to_half_the_joints("path", 80)
     assert np.trace(opt._curvature.flat_moment()[4:, 4:]) > 0.9
     assert np.median(concentrations[33:]) < PATH_GATE[0]
-    task, valley = problems.run_on_valley("flat", 0, flat_gate="path")
+    task, valley = problems.run_on_valley("default", 0)
     metric = task.features.T @ task.features
     for iteration in range(60):
         k = valley.ask()
@@ -265,7 +267,7 @@ def test_the_path_gate_closes_on_a_null_space_and_stays_open_on_the_valley():
 
 
 def test_the_gate_acts_only_after_the_paths_memory():
-    """Up to iteration 1 / path_rate (33 at the flat profile's 0.03) the gated search is the
+    """Up to iteration 1 / path_rate (33 at the default's 0.03) the gated search is the
     ungated one; after it, where the path is not along the flat directions, they part."""
     *_, gated = blind_to_half_the_joints("path", 40)
     *_, ungated = blind_to_half_the_joints("none", 40)
@@ -276,8 +278,8 @@ def test_the_gate_acts_only_after_the_paths_memory():
 @pytest.mark.parametrize(
     ("settings", "message"),
     [
-        ({"flat_gate": "path", "flat_share": 0.1}, "needs the evolution path"),
-        ({"flat_gate": "path", "path_weight": 0.2}, "needs the evolution path"),
+        ({"flat_gate": "path", "path_weight": 0.0}, "needs the evolution path"),
+        ({"flat_gate": "path", "flat_share": 0.0}, "needs the evolution path"),
         ({"flat_gate": "paths", "path_weight": 0.2, "flat_share": 0.1}, "flat_gate"),
     ],
 )

@@ -50,9 +50,10 @@ def test_the_path_and_its_share_of_the_memory_match_a_computation_by_hand():
 
 
 def test_without_a_path_weight_there_is_no_path_and_the_checkpoint_holds_none():
-    opt = GrouPS(PHI, GROUPS, seed=0, latent_dim=2)
+    opt = GrouPS(PHI, GROUPS, profile("es"), seed=0, latent_dim=2)
     assert opt._path is None and "progress_path" not in opt.state()
-    assert GrouPS(PHI, GROUPS, profile("progress"), seed=0).state()["progress_path"].shape == (5, 4)
+    for name in ("progress", "default"):
+        assert GrouPS(PHI, GROUPS, profile(name), seed=0).state()["progress_path"].shape == (5, 4)
 
 
 def _strong_factor_data():

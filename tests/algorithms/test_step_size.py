@@ -108,21 +108,24 @@ def test_step_size_checkpoint_resumes_exactly(tmp_path, step_size):
         (PePPEr, "paper", "one", 9.341895036896588, 191.08313153470178),
         (GrouPS, "unmirrored", "four", -6.147172818763747, 83.43266580623632),
         (PePPEr, "unmirrored", "one", -9.349771774743447, 82.05623865035732),
-        (GrouPS, "default", "four", 0.2388570761032236, 124.8566667964611),
-        (PePPEr, "default", "one", 1.7316127392833147, 112.77525068268548),
+        (GrouPS, "es", "four", 0.2388570761032236, 124.8566667964611),
+        (PePPEr, "es", "one", 1.7316127392833147, 112.77525068268548),
+        (GrouPS, "default", "four", 0.37674533604491867, 123.81080396130541),
+        (PePPEr, "default", "one", 0.17385678737343646, 111.13140509293504),
     ],
 )
 def test_the_paper_classic_and_unmirrored_profiles_give_the_numbers_they_gave_before(
     method, name, grouping, expected_sum, expected_distance
 ):
-    """Five updates on the Fig. 4 task, seed 7: the values the code gave before rank weights and step
-    sizes existed (GrouPS's computed with the commit before them, cf5e2d6; PePPEr's with 0.3.0, when
-    ``classic`` was ``default``), ``unmirrored``'s when it was the default (1a6effd) and the
-    default's when mirrored sampling joined it (fc84bc3), to the last bit on the machine that
-    computed them. Other CPUs change the last bits (OpenBLAS picks its kernels by instruction set,
-    numba compiles the VB kernels for the host: 4e-11 relative after five updates on an AMD EPYC
-    without AVX-512), so they are compared at 1e-9, far below what any change of the algorithm
-    moves."""
+    """Five updates on the Fig. 4 task, seed 7: the values the code gave before rank weights and step sizes
+    existed (GrouPS's computed with the commit before them, cf5e2d6; PePPEr's with 0.3.0, when
+    ``classic`` was ``default``), ``unmirrored``'s when it was the default (1a6effd), ``es``'s when
+    mirrored sampling joined the default (fc84bc3) and the default's when the levers of progress joined
+    it (0.5.0), to the last bit on the machine that computed them. Other CPUs change the last bits
+    (OpenBLAS picks its kernels by instruction set, numba compiles the VB kernels for the host: 4e-11
+    relative after five updates on an AMD EPYC without AVX-512), so they are compared at 1e-9, far below
+    what any change of the algorithm moves.
+    """
     task = BimanualReaching()
     profiles = {GrouPS: profile, PePPEr: pepper.PROFILES.__getitem__}[method]
     opt = method(task.features, task.groupings[grouping], profiles(name), seed=7)
@@ -154,12 +157,20 @@ def test_pepper_takes_the_same_levers(step_size):
     assert opt.config.weights == "rank" and opt.sigma > 2.0
 
 
-def test_the_default_is_classic_with_every_lever_and_relative_priors_and_memory_is_it_unshrunk():
-    default, classic, memory = profile("default"), profile("classic"), profile("memory")
+def test_the_default_is_classic_with_every_lever_and_relative_priors_and_memory_is_es_unshrunk():
+    default, classic, memory, es = profile("default"), profile("classic"), profile("memory"), profile("es")
     levers = {"weights": "rank", "step_size": "csa", "memory": 0.3, "memory_shrinkage": True}
-    assert default == classic.replace(**levers, mirrored=True, relative_priors=True)
-    assert profile("unmirrored") == default.replace(mirrored=False)
-    assert memory == default.replace(memory_shrinkage=False, mirrored=False)
+    assert es == classic.replace(**levers, mirrored=True, relative_priors=True)
+    assert default == es.replace(
+        mean_start="kept",
+        path_weight=0.2,
+        path_rate=0.03,
+        path_share="curvature",
+        flat_share=0.1,
+        flat_gate="path",
+    )
+    assert profile("unmirrored") == es.replace(mirrored=False)
+    assert memory == es.replace(memory_shrinkage=False, mirrored=False)
     assert GrouPS(PHI, [[0, 1], [2]], seed=0).config == default  # the keyword defaults are the profile
 
 

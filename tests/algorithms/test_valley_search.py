@@ -9,7 +9,7 @@ from groupps.algorithms import make_optimizer
 from groupps.algorithms.groups import profile as groups_profile
 from groupps.tasks import make_task
 
-BUILT_ON_THE_DEFAULT = ("default", "unmirrored", "memory", "progress", "curvature", "flat")
+BUILT_ON_THE_DEFAULT = ("default", "es", "unmirrored", "memory", "progress", "curvature")
 
 
 def mean_errors(profile, condition, seed, updates=30):
@@ -35,8 +35,8 @@ def test_the_mean_never_runs_away_from_its_start_on_the_valley(profile, conditio
     )
 
 
-def test_the_flat_profile_is_the_setting_the_valley_study_measured():
-    """``docs/valley.md`` measured ``flat`` as ``curvature`` with these three settings."""
-    assert groups_profile("flat") == groups_profile("curvature").replace(
+def test_the_default_is_the_setting_the_valley_study_measured():
+    """``docs/valley.md`` measured the default as ``curvature`` with these three settings."""
+    assert groups_profile("default") == groups_profile("curvature").replace(
         path_rate=0.03, flat_share=0.1, flat_gate="path"
     )

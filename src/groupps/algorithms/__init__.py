@@ -84,7 +84,7 @@ def _cma(variant: str) -> AlgorithmEntry:
 
 
 # latent_search.search_profiles
-_LATENT_SEARCH = ("adaptive", "unmirrored", "memory", "progress", "curvature", "flat")
+_LATENT_SEARCH = ("adaptive", "es", "unmirrored", "memory", "progress", "curvature")
 
 ALGORITHMS: dict[str, AlgorithmEntry] = {
     "groups": AlgorithmEntry(

@@ -122,7 +122,7 @@ class LatentSearchConfig(Config):
         exploration widens along a valley before the search has moved along it; it adds to
         ``path_weight`` (their sum below 1) and is earned as the path's is under
         ``path_share="curvature"``: by how much less the next iteration's pairs curve over the
-        moment's directions than elsewhere. 0 (the default) measures nothing. Without mirrored
+        moment's directions than elsewhere. 0 measures nothing. Without mirrored
         pairs among the told controllers, or with ``state_fit="actions"``, nothing is measured;
         with state features the pairs are read in the kept rollouts' mean metric of the features.
         Until a direction is measured flatter than average the steps keep the share
@@ -155,13 +155,13 @@ class LatentSearchConfig(Config):
     memory: float | None = 0.3
     memory_shrinkage: bool = True
     mirrored: bool = True
-    mean_start: str = "previous"
+    mean_start: str = "kept"
     memory_centre: str = "fitted"
-    path_weight: float = 0.0
-    path_rate: float = 0.1
-    path_share: str = "fixed"
-    flat_share: float = 0.0
-    flat_gate: str = "none"
+    path_weight: float = 0.2
+    path_rate: float = 0.03
+    path_share: str = "curvature"
+    flat_share: float = 0.1
+    flat_gate: str = "path"
     state_fit: str = "controllers"
 
     def __post_init__(self) -> None:
@@ -199,39 +199,46 @@ class LatentSearchConfig(Config):
                 raise ValueError(f"{name} must be True or False, got {getattr(self, name)!r}")
 
 
+NO_PROGRESS: dict[str, Any] = {
+    "mean_start": "previous",
+    "path_weight": 0.0,
+    "path_rate": 0.1,
+    "path_share": "fixed",
+    "flat_share": 0.0,
+    "flat_gate": "none",
+}
+"""The levers that let the latent space learn the direction of progress turned off: M started at
+the previous M, no evolution path and no flat directions in the memory (``docs/valley.md``). With
+them the default is the ``es`` profile, the evolution-strategy levers alone (the default up to
+0.4)."""
+
 CLASSIC_EXPLORATION: dict[str, Any] = {
     "weights": "returns",
     "step_size": "none",
     "memory": None,
     "memory_shrinkage": False,
     "mirrored": False,
-    "mean_start": "previous",
     "memory_centre": "fitted",
-    "path_weight": 0.0,
+    **NO_PROGRESS,
 }
 """The exploration levers turned off: the settings that make the default of a latent search's
 config the paper's search (the ``classic`` profiles of GrouPS and PePPEr)."""
 
 PROGRESS: dict[str, Any] = {"mean_start": "kept", "path_weight": 0.2}
-"""The levers that let the latent space learn the direction of progress (``docs/valley.md``): M
-started at the kept rollouts' mean and the evolution path in the memory (the ``progress`` profiles
-of GrouPS and PePPEr). The memory around the previous M (``memory_centre="previous"``) is not among
-them: with the other two it ended ``valley-72`` at 0.572 against their 0.274."""
+"""Added to the ``es`` profile, the levers that let the latent space learn the direction of
+progress (``docs/valley.md``): M started at the kept rollouts' mean and the evolution path in the
+memory (the ``progress`` profiles of GrouPS and PePPEr). The memory around the previous M
+(``memory_centre="previous"``) is not among them: with the other two it ended ``valley-72`` at
+0.572 against their 0.274."""
 
 CURVATURE: dict[str, Any] = {**PROGRESS, "path_share": "curvature"}
 """`PROGRESS` with the path's share of the memory set by the curvature the mirrored pairs measure
 (``path_share="curvature"``, `groupps.algorithms.progress_path`): the path takes its weight along a
 valley and none on a bowl that curves alike in every direction, where a fixed share costs (the
-``curvature`` profiles of GrouPS and PePPEr)."""
-
-FLAT: dict[str, Any] = {**CURVATURE, "path_rate": 0.03, "flat_share": 0.1, "flat_gate": "path"}
-"""`CURVATURE` with a slower path (``path_rate=0.03``) and a tenth of the memory from the directions
-the mirrored pairs measure flattest (``flat_share=0.1``, `groupps.algorithms.pair_curvature`), let
-through as far as the path runs along them (``flat_gate="path"``), so that the exploration widens
-along a valley's floor before the search has moved far along it, and not along a redundant arm's
-null space: the settings ``docs/valley.md`` recommends on a landscape with valleys (the ``flat``
-profiles of GrouPS and PePPEr). Measured against the default, it wins on the valleys and is level
-or ahead elsewhere."""
+``curvature`` profiles of GrouPS and PePPEr). The default adds to it a slower path
+(``path_rate=0.03``) and a tenth of the memory from the directions the mirrored pairs measure
+flattest (``flat_share=0.1``, `groupps.algorithms.pair_curvature`), let through as far as the
+path runs along them (``flat_gate="path"``)."""
 
 
 LatentConfigT = TypeVar("LatentConfigT", bound="LatentSearchConfig")
@@ -249,34 +256,36 @@ def search_profiles(
     - ``paper``: the search as published (``classic`` with ``paper``'s changes, at
       `PAPER_VARIANCE`);
     - ``default``: rank weights, step-size control, a memory of the exploration shrunk by its
-      effective sample count, and mirrored sampling;
+      effective sample count, mirrored sampling, and the levers that let the latent space learn
+      the direction of progress (M started at the kept mean; the evolution path and the flattest
+      directions of the mirrored pairs in the memory, each with the share the pairs' curvature
+      earns it);
     - ``classic``: the paper's search (returns as weights, no step-size control, no memory, no
       mirrors, `CLASSIC_EXPLORATION`) with this library's measured variance and priors (and
       ``classic``'s changes for the method);
     - each of ``classic_variants`` (``classic`` with its changes), then ``adaptive``: ``classic`` with
       rank weights and step-size control;
-    - ``unmirrored``: the default without mirrored sampling; ``memory``: that without the
-      shrinkage;
-    - ``progress``: the default with the levers that let the latent space learn the direction of
-      progress (`PROGRESS`);
+    - ``es``: the evolution-strategy levers alone, the default without the levers of progress
+      (`NO_PROGRESS`; the default up to 0.4);
+    - ``unmirrored``: ``es`` without mirrored sampling; ``memory``: that without the shrinkage;
+    - ``progress``: ``es`` with M started at the kept mean and the evolution path (`PROGRESS`);
     - ``curvature``: ``progress`` with the path's share set by the curvature along it
-      (`CURVATURE`);
-    - ``flat``: ``curvature`` with a slower path and a share of the memory from the directions the
-      mirrored pairs measure flattest, gated by the path (`FLAT`).
+      (`CURVATURE`); the default is ``curvature`` with a slower path and the flat directions.
     """
     classic_config = default.replace(**CLASSIC_EXPLORATION, **classic)
-    unmirrored = default.replace(mirrored=False)
+    es = default.replace(**NO_PROGRESS)
+    unmirrored = es.replace(mirrored=False)
     variants = {**classic_variants, "adaptive": {"weights": "rank", "step_size": "csa"}}
     return {
         "paper": classic_config.replace(initial_variance=PAPER_VARIANCE, **paper),
         "default": default,
         "classic": classic_config,
         **{name: classic_config.replace(**changes) for name, changes in variants.items()},
+        "es": es,
         "unmirrored": unmirrored,
         "memory": unmirrored.replace(memory_shrinkage=False),
-        "progress": default.replace(**PROGRESS),
-        "curvature": default.replace(**CURVATURE),
-        "flat": default.replace(**FLAT),
+        "progress": es.replace(**PROGRESS),
+        "curvature": es.replace(**CURVATURE),
     }
 
 
