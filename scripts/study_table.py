@@ -85,8 +85,8 @@ STUDIES = (
             ("valley-summary", "valley-groups-progress-pepper-progress-summary",
              f"valley-{CMA_MIRRORED}-summary"), task, "true")
       for task in ("valley-36", "valley-72")),
-    Study("Leg lift", "leglift.md", ("leglift/summary", f"leglift-{CMA_MIRRORED}/summary"), "humanoid",
-          "five"),
+    Study("Leg lift", "leglift.md",
+          ("leglift/summary", f"leglift-groups-es-pepper-es-{CMA_MIRRORED}/summary"), "humanoid", "five"),
     *(Study("Locomotion", "locomotion.md", ("locomotion-summary",), env, grouping, "es",
             higher_is_better=True)
       for env, grouping in (("Swimmer-v5", "one"), ("Hopper-v5", "one"), ("HalfCheetah-v5", "legs"),
@@ -94,7 +94,13 @@ STUDIES = (
 )  # fmt: skip
 
 
-MEASURED_AT_ES = frozenset({"locomotion-summary"})
+MEASURED_AT_ES = frozenset(
+    {
+        "locomotion-summary",
+        f"leglift-groups-es-pepper-es-{CMA_MIRRORED}/summary",
+        "leglift-groups-es-pepper-es/summary",
+    }
+)
 """Summaries measured when the default was what is now the ``es`` profile (up to 0.4): their
 GrouPS and PePPEr rows at ``default`` are read as ``es``."""
 
