@@ -7,7 +7,11 @@ The runs are sweeps of ``groupps run``, one method each, and the study's summary
     groupps run --task gym-state:Hopper-v5 --task-option shift=1 --iterations 66 --seeds 5 \\
         --algorithm A --out runs/hopper-shift/A          # A = groups, cmaes, sepcma
     groupps run ... --setting initial_variance=V --out runs/hopper-narrow/A   # a narrow start
-    groupps run ... --profile groups=flat --setting initial_variance=0.01 --out runs/hopper-flat/groups
+    groupps run ... --profile groups=es --setting initial_variance=V ...     # GrouPS's rows of 0.4
+
+The GrouPS rows without a profile in their label were measured when ``es`` was the default; the
+row labelled ``flat profile`` is today's default (``--setting initial_variance=0.01`` alone), run
+under its name of then.
     python benchmarks/hopper_shift.py --runs runs/hopper-shift/* \\
         --study benchmarks/results/locomotion-ars-budgets-summary.csv
 
