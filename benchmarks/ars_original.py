@@ -3,7 +3,7 @@ on demand):
 
     git clone https://github.com/modestyachts/ARS /tmp/ARS
     python benchmarks/ars_original.py --ars-code /tmp/ARS/code [--environment Swimmer-v5]
-                                      [--seeds 10] [--episodes 2136] [--eval-rollouts 10]
+                                      [--first-seed 0] [--seeds 10] [--episodes 2136] [--eval-rollouts 10]
 
 Mania, Guy & Recht's ``code/ars.py`` (the repository's last commit, 4c8e24e) is imported and run
 as it is: its learner, workers, observation filter, shared noise table and SGD step, with the
@@ -177,16 +177,15 @@ def run_seed(
 
 def table(rows: list[dict[str, str]], env_id: str) -> str:
     """A Markdown table, one row per multiple (2 and 5) of ARS V2-t's average episodes in Table 1:
-    the seeds whose evaluation reached the threshold within it, the median and each seed's
-    episodes to it, and the final and best average returns."""
-    paper = ARS_TABLE_1[env_id]
+    of the seeds trained that far (evaluated within one evaluation's interval of it), those whose
+    evaluation reached the threshold within it, the median and each seed's episodes to it, and
+    the final and best average returns of the seeds trained five times as far."""
+    paper, hyper = ARS_TABLE_1[env_id], ARS_HYPERPARAMETERS[env_id]
+    interval = 2 * hyper.directions * 10  # ars.py evaluates every 10 updates
     by_seed: dict[int, list[tuple[int, float]]] = {}
     for row in rows:
         by_seed.setdefault(int(row["seed"]), []).append((int(row["episodes"]), float(row["average_return"])))
     runs = [sorted(points) for _, points in sorted(by_seed.items())]
-    evaluated = min(points[-1][0] for points in runs)
-    finals = [points[-1][1] for points in runs]
-    bests = [max(value for _, value in points) for points in runs]
     lines = [
         "| environment | code | threshold | ARS V2-t's episodes (paper, v1) | budget here "
         "| seeds reaching it | median episodes to it | per seed | final return (mean ± std) "
@@ -194,20 +193,26 @@ def table(rows: list[dict[str, str]], env_id: str) -> str:
         "|---|---|---|---|---|---|---|---|---|---|",
     ]
     for multiple in (2, 5):
-        budget = min(multiple * paper.ars_episodes, evaluated)
+        budget = multiple * paper.ars_episodes
+        trained = [points for points in runs if points[-1][0] + interval > budget]
+        if not trained:
+            continue
         firsts = [
             next((n for n, value in points if n <= budget and value >= paper.threshold), None)
-            for points in runs
+            for points in trained
         ]
         reached = [n for n in firsts if n is not None]
         median = f"{np.median(reached):.0f}" if reached else ""
         per_seed = " ".join("-" if n is None else str(n) for n in firsts)
-        spread = f" ± {np.std(finals, ddof=1):.0f}" if len(finals) > 1 else ""
-        final = f"{np.mean(finals):.0f}{spread}" if multiple == 5 else ""
-        best = f"{np.mean(bests):.0f}" if multiple == 5 else ""
+        final = best = ""
+        if multiple == 5:
+            finals = [points[-1][1] for points in trained]
+            spread = f" ± {np.std(finals, ddof=1):.0f}" if len(finals) > 1 else ""
+            final = f"{np.mean(finals):.0f}{spread}"
+            best = f"{np.mean([max(value for _, value in points) for points in trained]):.0f}"
         lines.append(
             f"| {env_id} | ARS's own (`ars.py`, V2-t) | {paper.threshold:g} | {paper.ars_episodes} "
-            f"| {budget} | {len(reached)} of {len(runs)} | {median} | {per_seed} | {final} | {best} |"
+            f"| {budget} | {len(reached)} of {len(trained)} | {median} | {per_seed} | {final} | {best} |"
         )
     return "\n".join(lines) + "\n"
 
