@@ -38,7 +38,6 @@ from __future__ import annotations
 
 import argparse
 import contextlib
-import csv
 import importlib
 import io
 import sys
@@ -50,6 +49,7 @@ from typing import Any
 import gymnasium
 import numpy as np
 
+from groupps.experiments import store
 from groupps.experiments.locomotion import ARS_HYPERPARAMETERS, ARS_TABLE_1
 
 RESULTS = Path(__file__).parent / "results"
@@ -234,32 +234,25 @@ def main() -> None:
     env_id = args.environment
     episodes = args.episodes or 2 * ARS_TABLE_1[env_id].ars_episodes
     ars = load_ars(args.ars_code)
-    done = set()
-    if args.out.exists():
-        with args.out.open() as handle:
-            done = {row["seed"] for row in csv.DictReader(handle) if row["environment"] == env_id}
-    new_file = not args.out.exists()
-    args.out.parent.mkdir(parents=True, exist_ok=True)
+    rows = store.read_csv(args.out) if args.out.exists() else []
+    done = {row["seed"] for row in rows if row["environment"] == env_id}
     try:
         for seed in range(args.first_seed, args.first_seed + args.seeds):
             if str(seed) in done:
                 continue
-            rows = [
-                dict(zip(FIELDS, (env_id, seed, i, n, round(value, 3)), strict=True))
-                for i, n, value in run_seed(ars, env_id, seed, episodes, args.eval_rollouts)
+            evaluations = run_seed(ars, env_id, seed, episodes, args.eval_rollouts)
+            rows += [
+                dict(zip(FIELDS, (env_id, str(seed), str(i), str(n), str(round(value, 3))), strict=True))
+                for i, n, value in evaluations
             ]
-            with args.out.open("a", newline="") as handle:  # whole seeds only: a stop loses the one under way
-                writer = csv.DictWriter(handle, FIELDS)
-                if new_file:
-                    writer.writeheader()
-                    new_file = False
-                writer.writerows(rows)
-            print(f"seed {seed}: {len(rows)} evaluations, last {rows[-1]['average_return']}", flush=True)
+            store.write_csv(args.out, rows, FIELDS)  # whole seeds only: a stop loses the one under way
+            print(
+                f"seed {seed}: {len(evaluations)} evaluations, last {rows[-1]['average_return']}", flush=True
+            )
     except KeyboardInterrupt:
         raise SystemExit("stopped; the seeds finished are in " + str(args.out)) from None
-    with args.out.open() as handle:
-        text = table([r for r in csv.DictReader(handle) if r["environment"] == env_id], env_id)
-    args.out.with_suffix(".md").write_text(text)
+    text = table([r for r in rows if r["environment"] == env_id], env_id)
+    store.write_text(args.out.with_suffix(".md"), text)
     print(text, end="")
 
 
