@@ -99,6 +99,16 @@ def test_the_valley_pages_ablation_tables_are_the_results_files():
         assert (ROOT / "benchmarks" / "results" / name).read_text().strip() in page, name
 
 
+def test_the_valley_pages_family_tables_are_generated_from_the_summaries():
+    from groupps.experiments.store import read_csv
+
+    module = script("summary_table")
+    page = (ROOT / "docs" / "valley.md").read_text()
+    for name in ("valley-summary.csv", "valley-cmaes-mirrored-sepcma-mirrored-vkdcma-mirrored-summary.csv"):
+        assert module.scaling_table(read_csv(ROOT / "benchmarks" / "results" / name)) in page, name
+    assert (ROOT / "benchmarks" / "results" / "valley-start.md").read_text().strip() in page
+
+
 def test_the_fig4_pages_tables_are_generated_from_the_summaries():
     from groupps.experiments.store import read_csv
 
