@@ -16,21 +16,24 @@ each run is built by :class:`groupps.experiments.runner.RunSpec`, so its numbers
   ``unmirrored`` profile), and that with mirrored sampling (``mirrored=True``, the ``default``
   profile); PePPEr with its classic, ``memory``, ``unmirrored`` and ``default`` profiles (the same
   levers); CMA-ES and VkD-CMA-ES with and without mirrored sampling;
-- ``latent-dim``: the ``memory``, ``unmirrored`` and ``default`` profiles with K = 1, 2, 6 (the
+- ``latent-dim``: the ``memory``, ``unmirrored`` and ``es`` profiles with K = 1, 2, 6 (the
   profiles') and 12 factors, ``memory`` with 6 and the rotation step, which lets the ARD prune
-  factors, and the default with K grown from 1 while every factor is active (``max_latent_dim``);
-- ``progress``: the default against itself with the priors in absolute units (as before
+  factors, and ``es`` with K grown from 1 while every factor is active (``max_latent_dim``);
+- ``latent-dim-default``: the default profile with K = 6 (its own), 1, 2 and 12, beside mirrored
+  CMA-ES and VkD-CMA-ES;
+- ``progress``: ``es`` against itself with the priors in absolute units (as before
   ``relative_priors``), with each lever of the ``progress`` profile alone (M started at the kept
   mean, the memory around the previous M, the evolution path in the memory), the first and the last
   together (the ``progress`` profile, also with K = 2) and all three, PePPEr's default and
   ``progress``, and the CMA-ES family with and without mirrored sampling (``docs/valley.md``).
 
 Writes one row per run to ``benchmarks/results/ablation-<study>.csv``, the summary table (mean ±
-std over seeds, Welch's p against the study's first method: GrouPS's classic profile, or the default
-for ``progress``) to ``ablation-<study>.md``, the final values alone, one column per task (the
-README's table), to ``ablation-<study>-final.md``, and on the tasks with known synergies how many
-seeds end with W within 20 degrees of them to ``ablation-<study>-angles.md``; ``--tables`` writes
-the tables from the CSV file without running anything:
+std over seeds, Welch's p against the study's first method: GrouPS's classic profile, ``es`` for
+``progress``, the default for ``latent-dim-default``) to ``ablation-<study>.md``, the final values
+alone, one column per task (the README's table), to ``ablation-<study>-final.md``, and on the
+tasks with known synergies how many seeds end with W within 20 degrees of them to
+``ablation-<study>-angles.md``; ``--tables`` writes the tables from the CSV file without running
+anything:
 
     python benchmarks/ablation.py factor-model|exploration [--seeds 10] [--workers 2] [--methods ...]
 
@@ -71,6 +74,7 @@ RESULTS = Path(__file__).parent / "results"
 TASKS = (
     ("bimanual", "four"),
     ("bimanual-25", "four"),
+    ("bimanual-50", "four"),
     ("synergy-30", "true"),
     ("synergy-60", "true"),
     ("synergy-120", "true"),
@@ -137,6 +141,12 @@ STUDIES: dict[str, tuple[Method, ...]] = {
             {"latent_dim": 1, "max_latent_dim": 12},
         ),
         CMAES,
+    ),
+    "latent-dim-default": (
+        ("GrouPS default, K = 6", "groups", "default", {}),
+        *((f"GrouPS default, K = {k}", "groups", "default", {"latent_dim": k}) for k in (1, 2, 12)),
+        ("CMA-ES + mirrored sampling", "cmaes", "mirrored", {}),
+        ("VkD-CMA-ES + mirrored sampling", "vkdcma", "mirrored", {}),
     ),
     "progress": (
         ("GrouPS es", "groups", "es", {}),

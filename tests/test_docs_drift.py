@@ -56,6 +56,11 @@ def test_the_exploration_pages_tables_are_the_generated_ones():
         "ablation-exploration-synergy-60-synergy-120-final.md",
         "ablation-latent-dim-final.md",
         "ablation-latent-dim-synergy-60-synergy-120-final.md",
+        "ablation-latent-dim-default-final.md",
+        "ablation-latent-dim-default-synergy-60-synergy-120-final.md",
+        "ablation-latent-dim-default-valley-36-valley-72-final.md",
+        "ablation-latent-dim-default-valley-36-valley-72-angles.md",
+        "ablation-latent-dim-default-bimanual-50-final.md",
     ):
         assert (ROOT / "benchmarks" / "results" / name).read_text().strip() in page, name
 

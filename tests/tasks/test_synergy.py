@@ -57,3 +57,12 @@ def test_subspace_recovery_on_a_planted_case():
     assert subspace_angles_deg(task.synergies, planted).max() < 1.0
     orthogonal = np.linalg.qr(np.hstack([task.synergies, rng.standard_normal((12, 2))]))[0][:, 2:]
     assert subspace_angles_deg(task.synergies, orthogonal).min() == pytest.approx(90.0)
+
+
+def test_a_w_of_fewer_columns_than_the_synergies_does_not_span_them():
+    task = SynergyTask()
+    one_synergy = task.synergies[:, :1]  # exactly inside span(W*), but one direction of two
+    angles = subspace_angles_deg(task.synergies, one_synergy)
+    assert angles.shape == (2,)
+    assert angles.max() == 90.0
+    assert angles.min() == pytest.approx(0.0, abs=1e-6)

@@ -193,10 +193,13 @@ class SynergyTask(PlantedSynergyTask):
 
 
 def subspace_angles_deg(synergies: Array, w: Array) -> Array:
-    """Principal angles in degrees between span(W*) (r columns) and the dominant r-dimensional
-    subspace of a learned W (its top r left singular vectors), both over the relevant dimensions."""
+    """The r principal angles in degrees between span(W*) (r columns) and the dominant
+    r-dimensional subspace of a learned W (its top r left singular vectors), both over the relevant
+    dimensions, largest first. A W of fewer than r columns spans less than W*: the angles it
+    cannot close are 90."""
     from scipy.linalg import subspace_angles
 
     r = synergies.shape[1]
     u, _, _ = np.linalg.svd(np.asarray(w, dtype=np.float64)[: synergies.shape[0]], full_matrices=False)
-    return np.degrees(subspace_angles(synergies, u[:, :r]))
+    found = np.degrees(subspace_angles(synergies, u[:, :r]))
+    return np.concatenate([np.full(r - found.size, 90.0), found])
