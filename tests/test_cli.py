@@ -129,6 +129,14 @@ def test_settings_reach_the_optimiser_and_the_run_config(tmp_path):
     assert (opt.latent_dim, opt.config.memory, opt.config.step_size) == (1, 0.5, "csa")
 
 
+@pytest.mark.parametrize("text", ["False", "false"])
+def test_a_boolean_setting_is_read_in_python_or_json_spelling(tmp_path, text):
+    args = ["run", *TINY, "--setting", f"mirrored={text}", "--setting", "step_size=csa"]
+    assert main([*args, "--workers", "1", "--out", str(tmp_path)]) == 0
+    config = json.loads((tmp_path / "runs" / "groups-four-seed0" / "config.json").read_text())
+    assert json.loads(config["settings"]) == {"mirrored": False, "step_size": "csa"}
+
+
 def test_version_is_the_package_metadatas(capsys):
     from importlib.metadata import version
 

@@ -351,8 +351,9 @@ def _json_number(value: Any) -> Any:
 
 def _options(pairs: Sequence[str], flag: str) -> str:
     """``NAME=VALUE`` pairs of ``flag`` as a JSON object (``RunSpec.cma_options``, ``task_options``
-    or ``settings``; ``""`` for none), values read as Python literals; the names are checked when
-    the runs are built."""
+    or ``settings``; ``""`` for none), values read as Python literals or, failing that, as JSON
+    (``true``, ``false`` and ``null`` as well as ``True``, ``False`` and ``None``), else as the text;
+    the names are checked when the runs are built."""
     if not pairs:
         return ""
     options: dict[str, Any] = {}
@@ -363,7 +364,10 @@ def _options(pairs: Sequence[str], flag: str) -> str:
         try:
             options[name] = ast.literal_eval(text)
         except (ValueError, SyntaxError):
-            options[name] = text
+            try:
+                options[name] = json.loads(text)
+            except ValueError:
+                options[name] = text
     try:
         return json.dumps(options, sort_keys=True)
     except TypeError as error:
