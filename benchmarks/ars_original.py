@@ -4,6 +4,7 @@ on demand):
     git clone https://github.com/modestyachts/ARS /tmp/ARS
     python benchmarks/ars_original.py --ars-code /tmp/ARS/code [--environment Swimmer-v5]
                                       [--first-seed 0] [--seeds 10] [--episodes 2136] [--eval-rollouts 10]
+                                      [--frozen-mean]
 
 Mania, Guy & Recht's ``code/ars.py`` (the repository's last commit, 4c8e24e) is imported and run
 as it is: its learner, workers, observation filter, shared noise table and SGD step, with the
@@ -23,6 +24,14 @@ Two lines meet NumPy calls that NumPy has since refused, and do what they did th
 ``LinearPolicy.get_weights_plus_stats`` builds a ragged array (now an object array; only the saved
 policy file uses it), and ``RunningStat.copy`` builds a ``RunningStat()`` of shape ``None`` before
 it overwrites its arrays (now of shape ``()``, as ``np.zeros(None)`` once gave).
+
+``--frozen-mean`` runs one change to ``ars.py``, to measure what it does: ``MeanStdFilter.stats_increment``
+sets the filter's mean to the running statistic's own array (``self.mean = self.rs.mean``), which
+every observation pushed later updates in place, so ``ars.py`` normalises each step of a batch by
+the mean of every state seen up to that step, the two rollouts of a direction by different means,
+while its standard deviation stays as it was at the last update. The paper's Algorithm 1, and this
+library's V2, freeze both between updates; with the flag ``stats_increment`` takes a copy of the
+mean, as it does of the standard deviation (results to ``ars-original-frozen-mean.csv``).
 
 ``ars.py`` evaluates the mean policy every 10 updates on 100 rollouts; ``--eval-rollouts`` lowers
 that count (the evaluations are not training episodes and do not touch the filter). Per seed and
@@ -57,10 +66,11 @@ FIELDS = ("environment", "seed", "iteration", "episodes", "average_return")
 
 
 class OldGymEnv:
-    """A gymnasium environment behind the gym 0.9 API that ``ars.py`` calls."""
+    """A gymnasium environment behind the gym 0.9 API that ``ars.py`` calls (``options``: keyword
+    arguments of ``gymnasium.make``)."""
 
-    def __init__(self, env_id: str) -> None:
-        self._env = gymnasium.make(env_id)
+    def __init__(self, env_id: str, **options: Any) -> None:
+        self._env = gymnasium.make(env_id, **options)
         self.action_space = self._env.action_space
         self.observation_space = self._env.observation_space
         self.spec = types.SimpleNamespace(timestep_limit=self._env.spec.max_episode_steps)
@@ -105,8 +115,9 @@ def _stand_ins() -> dict[str, types.ModuleType]:
     return {"gym": gym, "ray": ray, "parser": types.ModuleType("parser")}
 
 
-def load_ars(code_dir: Path) -> types.ModuleType:
-    """``ars.py`` from ``code_dir`` (the repository's ``code`` folder), imported with the stand-ins."""
+def load_ars(code_dir: Path, frozen_mean: bool = False) -> types.ModuleType:
+    """``ars.py`` from ``code_dir`` (the repository's ``code`` folder), imported with the stand-ins;
+    with ``frozen_mean`` its filter's mean is frozen between updates (see the module's documentation)."""
     if not (code_dir / "ars.py").is_file():
         raise SystemExit(
             f"error: no ars.py in {code_dir} (give the 'code' folder of a clone of modestyachts/ARS)"
@@ -126,6 +137,15 @@ def load_ars(code_dir: Path) -> types.ModuleType:
     running_stat = sys.modules["filter"].RunningStat
     init = running_stat.__init__
     running_stat.__init__ = lambda stat, shape=None: init(stat, () if shape is None else shape)
+    if frozen_mean:
+        mean_std_filter = sys.modules["filter"].MeanStdFilter
+        increment = mean_std_filter.stats_increment
+
+        def frozen_increment(self: Any) -> None:
+            increment(self)
+            self.mean = np.copy(self.mean)
+
+        mean_std_filter.stats_increment = frozen_increment
     return ars
 
 
@@ -175,7 +195,7 @@ def run_seed(
     return evaluations
 
 
-def table(rows: list[dict[str, str]], env_id: str) -> str:
+def table(rows: list[dict[str, str]], env_id: str, label: str = "ARS's own (`ars.py`, V2-t)") -> str:
     """A Markdown table, one row per multiple (2 and 5) of ARS V2-t's average episodes in Table 1:
     of the seeds trained that far (evaluated within one evaluation's interval of it), those whose
     evaluation reached the threshold within it, the median and each seed's episodes to it, and
@@ -211,16 +231,22 @@ def table(rows: list[dict[str, str]], env_id: str) -> str:
             final = f"{np.mean(finals):.0f}{spread}"
             best = f"{np.mean([max(value for _, value in points) for points in trained]):.0f}"
         lines.append(
-            f"| {env_id} | ARS's own (`ars.py`, V2-t) | {paper.threshold:g} | {paper.ars_episodes} "
+            f"| {env_id} | {label} | {paper.threshold:g} | {paper.ars_episodes} "
             f"| {budget} | {len(reached)} of {len(trained)} | {median} | {per_seed} | {final} | {best} |"
         )
     return "\n".join(lines) + "\n"
 
 
-def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+def add_code_arguments(parser: argparse.ArgumentParser) -> None:
+    """``--ars-code`` (the clone's ``code`` folder) and ``--environment``, for the scripts that run
+    ``ars.py``."""
     parser.add_argument("--ars-code", type=Path, required=True, help="the 'code' folder of a clone of ARS")
     parser.add_argument("--environment", default="Swimmer-v5", choices=sorted(ARS_HYPERPARAMETERS))
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    add_code_arguments(parser)
     parser.add_argument("--seeds", type=int, default=10)
     parser.add_argument("--first-seed", type=int, default=0)
     parser.add_argument(
@@ -229,11 +255,17 @@ def main() -> None:
     parser.add_argument(
         "--eval-rollouts", type=int, default=100, help="rollouts per evaluation (ars.py: 100)"
     )
-    parser.add_argument("--out", type=Path, default=RESULTS / "ars-original.csv")
+    parser.add_argument(
+        "--frozen-mean", action="store_true", help="freeze the filter's mean between updates (the paper's V2)"
+    )
+    parser.add_argument("--out", type=Path, default=None)
     args = parser.parse_args()
+    if args.out is None:
+        args.out = RESULTS / ("ars-original-frozen-mean.csv" if args.frozen_mean else "ars-original.csv")
+    label = "ARS's own (`ars.py`, V2-t), mean frozen" if args.frozen_mean else "ARS's own (`ars.py`, V2-t)"
     env_id = args.environment
     episodes = args.episodes or 2 * ARS_TABLE_1[env_id].ars_episodes
-    ars = load_ars(args.ars_code)
+    ars = load_ars(args.ars_code, args.frozen_mean)
     rows = store.read_csv(args.out) if args.out.exists() else []
     done = {row["seed"] for row in rows if row["environment"] == env_id}
     try:
@@ -251,7 +283,7 @@ def main() -> None:
             )
     except KeyboardInterrupt:
         raise SystemExit("stopped; the seeds finished are in " + str(args.out)) from None
-    text = table([r for r in rows if r["environment"] == env_id], env_id)
+    text = table([r for r in rows if r["environment"] == env_id], env_id, label)
     store.write_text(args.out.with_suffix(".md"), text)
     print(text, end="")
 

@@ -11,7 +11,9 @@ episodes ARS V2-t needed on average in the paper's Table 1
 observations (``normalise=False``, ARS V1-t, with the same hyperparameters), ``v2-t-no-bias`` on
 the normalised observations without the constant feature (``bias=False``: ARS's policy class),
 ``v2-t-long`` as ``v2-t`` for five times the paper's count (do the seeds that miss get there
-later?). The sweeps are resumable in ``--out``. Per seed it records the training episodes until
+later?), ``v2-t-no-bias-study`` without the constant feature for the episodes ``reproduce
+locomotion`` gives every method (to set beside the study's own ARS rows, which have the bias).
+The sweeps are resumable in ``--out``. Per seed it records the training episodes until
 the noise-free mean policy first reaches the paper's threshold (as ``reproduce locomotion`` counts
 them) and the final and best returns, to ``benchmarks/results/ars-reproduction.csv``, and a table
 per environment to ``ars-reproduction.md``.
@@ -44,7 +46,8 @@ class Variant:
 
     label: str
     options: dict[str, object] = field(default_factory=dict)
-    budget: int = 2
+    budget: int | None = 2
+    """None: the episodes ``reproduce locomotion`` gives every method on the body."""
 
 
 VARIANTS = {
@@ -52,16 +55,19 @@ VARIANTS = {
     "v2-t-long": Variant("V2-t, five times the episodes", budget=5),
     "v1-t": Variant("V1-t", {"normalise": False}),
     "v2-t-no-bias": Variant("V2-t without the bias", {"bias": False}),
+    "v2-t-no-bias-study": Variant("V2-t without the bias, the study's episodes", {"bias": False}, None),
 }
 """The variants, in the tables' order."""
 
 
 def sweep(env_id: str, variant: str, seeds: int) -> list[RunSpec]:
     """ARS's runs on one environment, for the variant's multiple of the paper's average episode
-    count of V2-t."""
+    count of V2-t, or for the study's episodes."""
     ars = ARS_HYPERPARAMETERS[env_id]
     rollouts = 2 * ars.directions
-    iterations = -(-VARIANTS[variant].budget * ARS_TABLE_1[env_id].ars_episodes // rollouts)
+    multiple, bench = VARIANTS[variant].budget, ARS_TABLE_1[env_id]
+    episodes = bench.episodes if multiple is None else multiple * bench.ars_episodes
+    iterations = -(-episodes // rollouts)
     settings = json.dumps(ars.settings())
     options = {**VARIANTS[variant].options, **ars.task_options()}
     return [
@@ -166,9 +172,10 @@ def variant_line(per_seed: list[dict[str, object]], env_id: str, variant: str) -
 
 def beside_the_study(per_seed: list[dict[str, object]]) -> list[str]:
     """ARS run here beside every method of ``reproduce locomotion`` on the same environments
-    (``benchmarks/results/locomotion-summary.csv``): seeds reaching the threshold and the median
+    (``benchmarks/results/locomotion-ars-budgets-summary.csv``): seeds reaching the threshold and
+    the median
     episodes to it."""
-    study = store.read_csv(RESULTS / "locomotion-summary.csv")
+    study = store.read_csv(RESULTS / "locomotion-ars-budgets-summary.csv")
     lines = [
         "| environment | method | training episodes | seeds reaching the threshold | median episodes to it |",
         "|---|---|---|---|---|",

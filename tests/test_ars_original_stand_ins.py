@@ -84,3 +84,56 @@ def test_a_folder_without_ars_py_is_refused(ars_original, tmp_path):
     module, _ = ars_original
     with pytest.raises(SystemExit, match=r"no ars\.py in"):
         module.load_ars(tmp_path / "elsewhere")
+
+
+LIKE_ARS_FILTER = """
+import numpy as np
+
+class RunningStat(object):
+    def __init__(self, shape=None):
+        self._n = 0
+        self._M = np.zeros(shape)
+
+    def push(self, x):
+        self._n += 1
+        self._M[...] += (np.asarray(x) - self._M) / self._n
+
+    @property
+    def mean(self):
+        return self._M
+
+class MeanStdFilter(object):
+    def __init__(self, shape):
+        self.rs = RunningStat(shape)
+        self.mean = np.zeros(shape)
+
+    def __call__(self, x):
+        self.rs.push(x)
+        return np.asarray(x) - self.mean
+
+    def stats_increment(self):
+        self.mean = self.rs.mean
+"""
+
+
+@pytest.mark.parametrize("frozen", [False, True])
+def test_the_frozen_mean_copies_the_filters_mean_at_each_update(ars_original, monkeypatch, frozen):
+    module, code = ars_original
+    (code / "ars.py").write_text("import filter\n\nclass LinearPolicy(object):\n    pass\n")
+    (code / "filter.py").write_text(textwrap.dedent(LIKE_ARS_FILTER))
+    monkeypatch.setattr(sys, "path", list(sys.path))
+    replaced = ("gym", "ray", "parser", "ars", "filter")  # load_ars puts its stand-ins in sys.modules
+    before = {name: sys.modules.pop(name) for name in replaced if name in sys.modules}
+    try:
+        module.load_ars(code, frozen_mean=frozen)
+        normalise = sys.modules["filter"].MeanStdFilter((2,))
+    finally:
+        for name in replaced:
+            sys.modules.pop(name, None)
+        sys.modules.update(before)
+    normalise(np.array([2.0, 4.0]))
+    normalise.stats_increment()
+    normalise(np.array([4.0, 8.0]))  # as ars.py's rollouts push the states they act on
+    # as ars.py is, the mean it normalises by is the running mean's own array and moves with it
+    expected = [3.0, 6.0] if not frozen else [2.0, 4.0]
+    np.testing.assert_array_equal(normalise.mean, expected)

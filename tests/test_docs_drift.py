@@ -77,6 +77,8 @@ def test_the_locomotion_pages_ars_table_and_verdicts_are_generated_from_the_summ
     assert (ROOT / "benchmarks" / "results" / "halfcheetah-start.md").read_text().strip() in page
     assert (ROOT / "benchmarks" / "results" / "ars-reproduction.md").read_text().strip() in page
     assert (ROOT / "benchmarks" / "results" / "ars-original.md").read_text().strip() in page
+    assert (ROOT / "benchmarks" / "results" / "ars-original-frozen-mean.md").read_text().strip() in page
+    assert (ROOT / "benchmarks" / "results" / "ars-lockstep.md").read_text().strip() in page
     hopper = read_csv(ROOT / "benchmarks" / "results" / "hopper-shift-summary.csv")
     assert module.locomotion_table(hopper) in page
     assert module.ars_verdicts(hopper) in page

@@ -127,10 +127,13 @@ def test_every_method_gets_the_budget_in_episodes_and_ars_its_papers_population(
     hopper = locomotion.sweeps(1, None, "default", ("Hopper-v5",), episodes=100)["Hopper-v5"]
     # 100 episodes: 4 iterations of 30 (120), and ARS 8 of 16 (128) for the others' 120
     assert {(r.algorithm, r.iterations) for r in hopper} >= {("groups", 4), ("ars", 8)}
-    # ARS alone trains on Hopper's rewards less the survival bonus, as its paper does
-    assert {r.algorithm: r.parsed_task_options() for r in hopper}["ars"] == {"shift": 1.0}
+    # ARS alone trains on Hopper's rewards less the survival bonus, and on its own policy class
+    # (no constant feature), as its paper does
+    assert {r.algorithm: r.parsed_task_options() for r in hopper}["ars"] == {"shift": 1.0, "bias": False}
     assert all(r.task_options == "" for r in hopper if r.algorithm != "ars")
-    assert all(r.task_options == "" for found in runs.values() for r in found)  # Swimmer, HalfCheetah
+    for found in runs.values():  # Swimmer, HalfCheetah
+        assert all(r.task_options == "" for r in found if r.algorithm != "ars")
+        assert next(r for r in found if r.algorithm == "ars").parsed_task_options() == {"bias": False}
 
 
 def test_the_budget_is_refused_with_iterations_or_for_another_study(tmp_path, capsys):

@@ -6,7 +6,8 @@ grouping of the body and with one group, ARS V2-t with its paper's hyperparamete
 (`ARS_HYPERPARAMETERS`), PoWER, CMA-ES, sep-CMA-ES and VkD-CMA-ES, each for the same training
 episodes (`ARS_TABLE_1`'s budget: 30 an iteration, and 2N for ARS, which runs more iterations). The
 policy is linear in the running-normalised observation and a bias (``gym-state:<id>``, the
-environment's own 1000-step episodes; see `groupps.tasks.gym`). It writes one experiment folder
+environment's own 1000-step episodes; see `groupps.tasks.gym`), ARS's without the bias, its own
+policy class. It writes one experiment folder
 per environment (as ``reproduce fig4`` does), and:
 
 - ``DIR/summary.csv``: per environment and method, the final return of the noise-free mean policy,
@@ -104,11 +105,12 @@ class ARSHyperparameters:
         return {"shift": self.shift} if self.shift else {}
 
     def population(self) -> Population:
-        """ARS's population 2N, these settings and its task options, for an experiment's methods."""
-        options = self.task_options()
-        return Population(
-            2 * self.directions, json.dumps(self.settings()), json.dumps(options) if options else ""
-        )
+        """ARS's population 2N, these settings and its task options, for an experiment's methods:
+        its ``shift``, and its own policy class, the normalised observations without the constant
+        feature (``bias=False``). With the bias ARS is weaker: on Swimmer-v5 it reaches the
+        threshold in 7 of 40 seeds against 9 of 20 without (``docs/locomotion.md``)."""
+        options = {**self.task_options(), "bias": False}
+        return Population(2 * self.directions, json.dumps(self.settings()), json.dumps(options))
 
 
 ARS_HYPERPARAMETERS: dict[str, ARSHyperparameters] = {
