@@ -95,17 +95,17 @@ def _episode(
     return total
 
 
-def _learner(ars: types.ModuleType, env_id: str, seed: int, logdir: str) -> Any:
-    """``ars.py``'s learner, one worker, as ``ars.run_ars`` builds it with V2-t's settings."""
-    hyper = ARS_HYPERPARAMETERS[env_id]
-    probe = ars_original.OldGymEnv(env_id)
+def _learner(ars: types.ModuleType, task: GymTask, seed: int, logdir: str) -> Any:
+    """``ars.py``'s learner, one worker, as ``ars.run_ars`` builds it with V2-t's settings, for the
+    task's environment and its observation and action sizes."""
+    hyper = ARS_HYPERPARAMETERS[task.env_id]
     return ars.ARSLearner(
-        env_name=env_id,
+        env_name=task.env_id,
         policy_params={
             "type": "linear",
             "ob_filter": "MeanStdFilter",
-            "ob_dim": probe.observation_space.shape[0],
-            "ac_dim": probe.action_space.shape[0],
+            "ob_dim": task.obs_scale.size,
+            "ac_dim": task.action_dim,
         },
         num_workers=1,
         num_deltas=hyper.directions,
@@ -137,7 +137,7 @@ def lockstep(
     rows = []
     try:
         with tempfile.TemporaryDirectory() as logdir, contextlib.redirect_stdout(io.StringIO()):
-            learner = _learner(ars, env_id, seed, logdir)
+            learner = _learner(ars, task, seed, logdir)
             worker = learner.workers[0]._instance
             worker.env = _QueuedResets(env_id)
             do_rollouts = worker.do_rollouts
@@ -166,7 +166,8 @@ def lockstep(
                         for i in told[0]["deltas_idx"]
                     ]
                 )
-                theirs = np.array(told[0]["rollout_rewards"], dtype=np.float64)  # (N, 2)
+                # (2N,) in this library's order: the N rollouts along +delta, then their mirrors
+                theirs = np.array(told[0]["rollout_rewards"], dtype=np.float64).T.ravel()
                 # this library's statistics at ars.py's (its std is sqrt(m2 / count), ars.py's S / (n - 1))
                 m2 = std**2 * count
                 task.statistics.restore_state(  # type: ignore[union-attr]
@@ -175,15 +176,13 @@ def lockstep(
                 controllers = np.concatenate([weights + hyper.noise * deltas, weights - hyper.noise * deltas])
                 ours, _ = task.episodes(controllers, learn=True)  # the training returns, less the shift
                 # the update's arithmetic alone: this library's step from ars.py's own returns
-                step = ars_step(
-                    weights, controllers, theirs.T.ravel(), hyper.noise, hyper.step_size, min(hyper.top, n)
-                )
+                step = ars_step(weights, controllers, theirs, hyper.noise, hyper.step_size, min(hyper.top, n))
                 rounded, exact = (
                     _episode(control, controllers[0], mean, std, seeds[0], cast) for cast in (True, False)
                 )
                 rows.append(
                     (
-                        _relative(ours, theirs.T.ravel()),
+                        _relative(ours, theirs),
                         _relative(np.array([rounded]), np.array([exact])),
                         _relative(step, learner.w_policy),
                         moved,

@@ -107,8 +107,8 @@ class ARSHyperparameters:
     def population(self) -> Population:
         """ARS's population 2N, these settings and its task options, for an experiment's methods:
         its ``shift``, and its own policy class, the normalised observations without the constant
-        feature (``bias=False``). With the bias ARS is weaker: on Swimmer-v5 it reaches the
-        threshold in 7 of 40 seeds against 9 of 20 without (``docs/locomotion.md``)."""
+        feature (``bias=False``), with which it reaches the thresholds more often than with the
+        bias (``docs/locomotion.md``, "ARS run here")."""
         options = {**self.task_options(), "bias": False}
         return Population(2 * self.directions, json.dumps(self.settings()), json.dumps(options))
 
