@@ -21,6 +21,10 @@ each run is built by :class:`groupps.experiments.runner.RunSpec`, so its numbers
   factors, and ``es`` with K grown from 1 while every factor is active (``max_latent_dim``);
 - ``latent-dim-default``: the default profile with K = 6 (its own), 1, 2 and 12, beside mirrored
   CMA-ES and VkD-CMA-ES;
+- ``flat-factors``: the default profile against itself with the flat directions read from the
+  curvature fitted as factors (``flat_estimate="factors"``) at flat shares 0.1 (the default's), 0.2
+  and 0.3, and at 0.3 and 0.2 with the path's gate from the first iteration
+  (``flat_gate="path-from-start"``), beside the mirrored CMA-ES family (``docs/valley.md``);
 - ``progress``: ``es`` against itself with the priors in absolute units (as before
   ``relative_priors``), with each lever of the ``progress`` profile alone (M started at the kept
   mean, the memory around the previous M, the evolution path in the memory), the first and the last
@@ -29,11 +33,11 @@ each run is built by :class:`groupps.experiments.runner.RunSpec`, so its numbers
 
 Writes one row per run to ``benchmarks/results/ablation-<study>.csv``, the summary table (mean ±
 std over seeds, Welch's p against the study's first method: GrouPS's classic profile, ``es`` for
-``progress``, the default for ``latent-dim-default``) to ``ablation-<study>.md``, the final values
-alone, one column per task (the README's table), to ``ablation-<study>-final.md``, and on the
-tasks with known synergies how many seeds end with W within 20 degrees of them to
-``ablation-<study>-angles.md``; ``--tables`` writes the tables from the CSV file without running
-anything:
+``progress``, the default for ``latent-dim-default`` and ``flat-factors``) to
+``ablation-<study>.md``, the final values alone, one column per task (the README's table), to
+``ablation-<study>-final.md``, and on the tasks with known synergies how many seeds end with W
+within 20 degrees of them to ``ablation-<study>-angles.md``; ``--tables`` writes the tables from
+the CSV file without running anything:
 
     python benchmarks/ablation.py factor-model|exploration [--seeds 10] [--workers 2] [--methods ...]
 
@@ -88,6 +92,7 @@ Method = tuple[str, str, str, dict[str, object]]
 """(label, algorithm, profile, keyword overrides of the profile)."""
 CLASSIC: Method = ("GrouPS (classic)", "groups", "classic", {})
 CMAES: Method = ("CMA-ES", "cmaes", "default", {})
+FACTORS: dict[str, object] = {"flat_estimate": "factors"}
 STUDIES: dict[str, tuple[Method, ...]] = {
     "factor-model": (
         CLASSIC,
@@ -146,6 +151,30 @@ STUDIES: dict[str, tuple[Method, ...]] = {
         ("GrouPS default, K = 6", "groups", "default", {}),
         *((f"GrouPS default, K = {k}", "groups", "default", {"latent_dim": k}) for k in (1, 2, 12)),
         ("CMA-ES + mirrored sampling", "cmaes", "mirrored", {}),
+        ("VkD-CMA-ES + mirrored sampling", "vkdcma", "mirrored", {}),
+    ),
+    "flat-factors": (
+        ("GrouPS default", "groups", "default", {}),
+        *(
+            (
+                f"GrouPS default, flat directions from factors at {share}",
+                "groups",
+                "default",
+                FACTORS | {"flat_share": share},
+            )
+            for share in (0.1, 0.2, 0.3)
+        ),
+        *(
+            (
+                f"GrouPS default, flat directions from factors at {share} gated from the start",
+                "groups",
+                "default",
+                FACTORS | {"flat_share": share, "flat_gate": "path-from-start"},
+            )
+            for share in (0.3, 0.2)
+        ),
+        ("CMA-ES + mirrored sampling", "cmaes", "mirrored", {}),
+        ("sep-CMA-ES + mirrored sampling", "sepcma", "mirrored", {}),
         ("VkD-CMA-ES + mirrored sampling", "vkdcma", "mirrored", {}),
     ),
     "progress": (

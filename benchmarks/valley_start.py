@@ -4,12 +4,12 @@ demand):
     python benchmarks/valley_start.py [--seeds 10] [--iterations 100] [--workers 2]
 
 GrouPS's ``progress`` profile starts at ``initial_variance`` v times the task's exploration scale
-for the noise and as much again in the latent part (2 v in all per entry); mirrored CMA-ES starts at
-its default 0.35. For each v and condition of ``valley-36`` it records, over 10 seeds, the worst
-ratio of the noise-free mean's error to its start after the 10th update, the last update at which
-that ratio is at or above 1 (the mean is below its start from the next on), and the ratio at the
-last iteration. Rows go to ``benchmarks/results/valley-start.csv`` and a table to
-``valley-start.md``.
+for the noise and as much again in the latent part (2 v in all per entry); the default and the
+``factors`` profile at their own start (v = 1); mirrored CMA-ES at its default 0.35. For each v
+and condition of ``valley-36`` it records, over 10 seeds, the worst ratio of the noise-free mean's
+error to its start after the 10th update, the last update at which that ratio is at or above 1
+(the mean is below its start from the next on), and the ratio at the last iteration. Rows go to
+``benchmarks/results/valley-start.csv`` and a table to ``valley-start.md``.
 """
 
 from __future__ import annotations
@@ -27,6 +27,7 @@ from groupps.tasks import make_task
 RESULTS = Path(__file__).parent / "results"
 VARIANCES = (1.0, 0.5, 0.25, 0.175)
 CONDITIONS = (30.0, 100.0)
+AT_THEIR_START = (("groups", "default", 1.0), ("groups", "factors", 1.0))
 PEER = ("cmaes", "mirrored", 0.35)
 """Mirrored CMA-ES at its default start (sigma0^2 = 0.35 times the exploration scale)."""
 
@@ -55,7 +56,7 @@ def last_at_or_above_start(ratios: np.ndarray) -> int:
 
 def main() -> None:
     args = sweep_parser(__doc__.splitlines()[0]).parse_args()
-    arms = [("groups", "progress", v) for v in VARIANCES] + [PEER]
+    arms = [("groups", "progress", v) for v in VARIANCES] + [*AT_THEIR_START, PEER]
     jobs = [
         (method, profile, v, c, seed, args.iterations)
         for method, profile, v in arms

@@ -9,7 +9,7 @@ from groupps.algorithms import make_optimizer
 from groupps.algorithms.groups import profile as groups_profile
 from groupps.tasks import make_task
 
-BUILT_ON_THE_DEFAULT = ("default", "es", "unmirrored", "memory", "progress", "curvature")
+BUILT_ON_THE_DEFAULT = ("default", "es", "unmirrored", "memory", "progress", "curvature", "factors")
 
 
 def mean_errors(profile, condition, seed, updates=30):

@@ -14,6 +14,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from groupps.algorithms import vb
 from groupps.algorithms.base import PAPER_VARIANCE, Config, Optimizer
+from groupps.algorithms.curvature_factors import FactorCurvature
 from groupps.algorithms.memory import StepMemory
 from groupps.algorithms.pair_curvature import PairCurvature, path_concentration, path_gate
 from groupps.algorithms.progress_path import ProgressPath, pair_regression
@@ -126,12 +127,23 @@ class LatentSearchConfig(Config):
         pairs among the told controllers, or with ``state_fit="actions"``, nothing is measured;
         with state features the pairs are read in the kept rollouts' mean metric of the features.
         Until a direction is measured flatter than average the steps keep the share
+    flat_estimate
+        how the flat directions are read from the pairs: ``"moment"``, every entry of the
+        curvature over the joints from the sums' covariance with the pairs' spread
+        (`groupps.algorithms.pair_curvature`), or ``"factors"``, the curvature as a constant less
+        ``latent_dim`` factors, ``a I - U U^T``, fitted to the last iterations' sums by least
+        squares in the features' own metric ``phi^T phi`` (`groupps.algorithms.curvature_factors`):
+        on a valley it pins the flat directions down once the sums outnumber U's numbers
     flat_gate
         ``"none"``, or ``"path"``: from iteration ``1 / path_rate`` on (the path's memory), the
         flat share is let through only as far as the evolution path lies along the flat
         directions (`groupps.algorithms.pair_curvature.path_gate`), so that it goes to a valley's
         floor, where the search moves, and not to a null space, which is as flat but where it
-        does not. Needs the path (``path_weight > 0``) and ``flat_share > 0``
+        does not; ``"path-from-start"``, the same from the first iteration (for
+        ``flat_estimate="factors"``, whose flat directions are sharp before the path has its
+        memory's time: on a null space, such as the synergy task's idle joints, they are found
+        early and would take the share until the gate acts). Needs the path (``path_weight > 0``)
+        and ``flat_share > 0``
     state_fit
         with state features (``features`` given to `tell`):
         ``"controllers"`` fits the kept controllers in the mean metric of the features they saw
@@ -161,6 +173,7 @@ class LatentSearchConfig(Config):
     path_rate: float = 0.03
     path_share: str = "curvature"
     flat_share: float = 0.1
+    flat_estimate: str = "moment"
     flat_gate: str = "path"
     state_fit: str = "controllers"
 
@@ -178,15 +191,17 @@ class LatentSearchConfig(Config):
         check_choice("mean_start", self.mean_start, ("previous", "kept"))
         check_choice("memory_centre", self.memory_centre, ("fitted", "previous"))
         check_choice("path_share", self.path_share, ("fixed", "curvature"))
-        check_choice("flat_gate", self.flat_gate, ("none", "path"))
+        check_choice("flat_gate", self.flat_gate, ("none", "path", "path-from-start"))
+        check_choice("flat_estimate", self.flat_estimate, ("moment", "factors"))
         if not (isinstance(self.path_weight, int | float) and 0 <= self.path_weight < 1):
             raise ValueError(f"path_weight must be in [0, 1), got {self.path_weight!r}")
         if not (isinstance(self.flat_share, int | float) and 0 <= self.flat_share < 1 - self.path_weight):
             raise ValueError(f"flat_share must be in [0, 1 - path_weight), got {self.flat_share!r}")
-        if self.flat_gate == "path" and not (self.path_weight > 0 and self.flat_share > 0):
+        if self.flat_gate != "none" and not (self.path_weight > 0 and self.flat_share > 0):
             raise ValueError(
-                "flat_gate='path' needs the evolution path and the flat share (path_weight > 0 and "
-                f"flat_share > 0), got path_weight={self.path_weight!r}, flat_share={self.flat_share!r}"
+                f"flat_gate={self.flat_gate!r} needs the evolution path and the flat share "
+                f"(path_weight > 0 and flat_share > 0), got path_weight={self.path_weight!r}, "
+                f"flat_share={self.flat_share!r}"
             )
         if not (isinstance(self.path_rate, int | float) and 0 < self.path_rate <= 1):
             raise ValueError(f"path_rate must be in (0, 1], got {self.path_rate!r}")
@@ -241,6 +256,16 @@ flattest (``flat_share=0.1``, `groupps.algorithms.pair_curvature`), let through 
 path runs along them (``flat_gate="path"``)."""
 
 
+FLAT_FACTORS: dict[str, Any] = {
+    "flat_estimate": "factors",
+    "flat_share": 0.3,
+    "flat_gate": "path-from-start",
+}
+"""Added to the default, the flat directions read from the curvature fitted as factors, with three
+times the default's flat share and the path's gate from the first iteration (the ``factors``
+profiles of GrouPS and PePPEr; ``docs/valley.md``)."""
+
+
 LatentConfigT = TypeVar("LatentConfigT", bound="LatentSearchConfig")
 
 
@@ -270,7 +295,9 @@ def search_profiles(
     - ``unmirrored``: ``es`` without mirrored sampling; ``memory``: that without the shrinkage;
     - ``progress``: ``es`` with M started at the kept mean and the evolution path (`PROGRESS`);
     - ``curvature``: ``progress`` with the path's share set by the curvature along it
-      (`CURVATURE`); the default is ``curvature`` with a slower path and the flat directions.
+      (`CURVATURE`); the default is ``curvature`` with a slower path and the flat directions;
+    - ``factors``: the default with the flat directions read from the curvature fitted as factors
+      (`FLAT_FACTORS`).
     """
     classic_config = default.replace(**CLASSIC_EXPLORATION, **classic)
     es = default.replace(**NO_PROGRESS)
@@ -286,6 +313,7 @@ def search_profiles(
         "memory": unmirrored.replace(memory_shrinkage=False),
         "progress": es.replace(**PROGRESS),
         "curvature": es.replace(**CURVATURE),
+        "factors": default.replace(**FLAT_FACTORS),
     }
 
 
@@ -319,12 +347,14 @@ class LatentSearch(Optimizer):
             else None
         )
         """The evolution path of the mean's shifts, with a path weight."""
-        self._curvature = (
-            PairCurvature.empty(self.action_dim)
-            if self._memory is not None and config.flat_share > 0
-            else None
-        )
+        self._curvature: PairCurvature | FactorCurvature | None = None
         """The mirrored pairs' curvature, with a flat share."""
+        if self._memory is not None and config.flat_share > 0:
+            self._curvature = (
+                PairCurvature.empty(self.action_dim)
+                if config.flat_estimate == "moment"
+                else FactorCurvature.empty(self.latent_dim, self.action_dim, self.n_features)
+            )
         # M = 0; W with N(0, initial_variance / K) entries, the generator's first draw; tau, alpha
         g, k, variance = grouping.n_groups, self.latent_dim, config.initial_variance
         self.m: Array = np.zeros(self.shape)
@@ -433,7 +463,7 @@ class LatentSearch(Optimizer):
                 path_moment = self._path_moment(self._path.vector, k, data, index, weights, features)
                 stand_ins.append((path_moment, share))
             if self._curvature is not None:
-                stand_ins += self._flat_moment(drawn_steps, r, data, steps, path_moment)
+                stand_ins += self._flat_moment(drawn_steps, r, data, steps, path_moment, sigma, features)
             post = self._fit_spread(steps, self._memory, stand_ins)
         self.w = self.config.resize * post.w_mean
         self.tau = post.tau_mean / self.config.resize
@@ -497,29 +527,52 @@ class LatentSearch(Optimizer):
         return None if pairs is None else pair_regression(*pairs, path_moment)
 
     def _flat_moment(
-        self, steps: Array, r: Array, data: vb.GFAData, kept: vb.GFAData, path_moment: Array | None
+        self,
+        steps: Array,
+        r: Array,
+        data: vb.GFAData,
+        kept: vb.GFAData,
+        path_moment: Array | None,
+        sigma: float,
+        features: ArrayLike | None,
     ) -> list[tuple[Array, float]]:
-        """The `PairCurvature` updated with the `_mirrored_pairs` among the told steps (H, D, p)
-        around the M that drew them, whitened by the covariance that drew them (TPA's pair, not
-        drawn from it, left out), and its flat moment at the trace of the ``kept`` steps' moment
-        with the share of ``flat_share`` it earns (let through by the ``path_moment``, the
-        advanced path's (D, D), under ``flat_gate="path"``): a list of that one stand-in for the
-        memory, or none yet."""
+        """The `PairCurvature` (or `FactorCurvature`) updated with the `_mirrored_pairs` among the
+        told steps (H, D, p) around the M that drew them at unit scale (drawn at ``sigma``; TPA's
+        pair, not drawn from the exploration, left out), and its flat moment at the trace of the
+        ``kept`` steps' moment with the share of ``flat_share`` it earns (let through by the
+        ``path_moment``, the advanced path's (D, D), under ``flat_gate="path"``): a list of that
+        one stand-in for the memory, or none yet. The moment's estimate whitens the pairs by the
+        covariance that drew them, in the fit's metric; the factors read them as drawn, in the
+        features' own metric (``features`` (H, T, p) as given to `tell`, or None)."""
         assert self._curvature is not None
         pairs = self._mirrored_pairs(steps, r, data)
         if pairs is not None:
             sums, drawn, metric = pairs
             if isinstance(self.step_size, TwoPointStepSize):
                 sums, drawn = sums[1:], drawn[1:]
-            self._curvature.observe(sums, drawn, metric, self.exploration_covariance)
+            if isinstance(self._curvature, PairCurvature):
+                self._curvature.observe(sums, drawn, metric, self.exploration_covariance)
+            else:
+                self._curvature.observe(sums, sigma * drawn, self._features_metric(features))
         moment = self._curvature.flat_moment()
         if moment is None:
             return []
         share = self._curvature.share(self.config.flat_share)
-        if self.config.flat_gate == "path" and self.iteration >= round(1 / self.config.path_rate):
+        gate_from = {"none": None, "path": round(1 / self.config.path_rate), "path-from-start": 0}
+        start = gate_from[self.config.flat_gate]
+        if start is not None and self.iteration >= start:
             assert path_moment is not None
-            share *= path_gate(path_concentration(moment, path_moment))
+            moved = np.trace(path_moment) > 0.0  # a path that has not moved lies along nothing
+            share *= path_gate(path_concentration(moment, path_moment)) if moved else 0.0
         return [(np.trace(kept.step_moment()) * moment, share)]
+
+    def _features_metric(self, features: ArrayLike | None) -> Array:
+        """The features' own metric ``phi^T phi / T`` (p, p): of the time features, or the mean over
+        the told rollouts of their state features (H, T, p)."""
+        if features is None:
+            return self.features.T @ self.features / self.features.shape[0]
+        phi = np.asarray(features, dtype=np.float64)
+        return np.einsum("htp,htq->pq", phi, phi) / (phi.shape[0] * phi.shape[1])
 
     def _shift_sample_size(self, steps: Array, index: NDArray[np.intp], weights: Array) -> float:
         """mu_eff of the mean's shift for CSA, from the weights of the kept rows ``index`` of the
@@ -587,9 +640,14 @@ class LatentSearch(Optimizer):
             "memory": None if self._memory is None else self._memory.state(),
             **({} if self._path is None else {"progress_path": self._path.vector}),
             **(
-                {}
-                if self._curvature is None
-                else {"pair_curvature": {"total": self._curvature.total, **self._curvature.evidence.state()}}
+                {"pair_curvature": {"total": self._curvature.total, **self._curvature.evidence.state()}}
+                if isinstance(self._curvature, PairCurvature)
+                else {}
+            ),
+            **(
+                {"factor_curvature": self._curvature.state()}
+                if isinstance(self._curvature, FactorCurvature)
+                else {}
             ),
             **(
                 {"progress_curvature": self._path.curvature.state()}
@@ -615,10 +673,12 @@ class LatentSearch(Optimizer):
             self._path.vector = state.array("progress_path", (d, p))
             if self.config.path_share == "curvature":
                 self._path.curvature.restore(state.child("progress_curvature"))
-        if self._curvature is not None:
+        if isinstance(self._curvature, PairCurvature):
             stored = state.child("pair_curvature")
             self._curvature.total = stored.array("total", (d, d))
             self._curvature.evidence.restore(stored)
+        elif isinstance(self._curvature, FactorCurvature):
+            self._curvature.restore(state.child("factor_curvature"))
         self.posterior = None
         super().restore_state(state)
 
