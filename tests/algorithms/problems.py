@@ -1,10 +1,12 @@
 """A small problem with a known optimum, and a run on the valley, shared by the optimisers' tests."""
 
 import numpy as np
+import pytest
 
 from groupps import GrouPS
 from groupps.algorithms.groups import profile
 from groupps.features import gaussian_time_features
+from groupps.state import StateReader
 from groupps.tasks.valley import ValleyTask
 
 PHI = gaussian_time_features(15, np.linspace(0, 16, 5), 3.0)  # (T=15, p=5)
@@ -44,3 +46,27 @@ def run_on_valley(profile_name, iterations, condition=30.0, **settings):
         k = opt.ask()
         opt.tell(k, task.returns(k))
     return task, opt
+
+
+def resumed_beside_straight(run_on_valley, path, iterations=5, more=3):
+    """A valley run (``run_on_valley(iterations)`` gives the task and the optimiser) saved to
+    ``path`` after ``iterations`` and loaded, and the same run straight, both told ``more``
+    updates; returns the stopped optimiser, the resumed one and the straight one."""
+    task, stopped = run_on_valley(iterations)
+    _, straight = run_on_valley(iterations)
+    stopped.save(path)
+    resumed = GrouPS.load(path)
+    for opt in (resumed, straight):
+        for _ in range(more):
+            k = opt.ask()
+            opt.tell(k, task.returns(k))
+    return stopped, resumed, straight
+
+
+def refuses_damage(run_on_valley, state, field, damages):
+    """Each of ``damages`` (a dict of replaced entries, and the text the error must name) put
+    into ``state[field]`` is refused by a fresh valley optimiser's ``restore_state``."""
+    for damage, message in damages:
+        damaged = {**state, field: {**state[field], **damage}}
+        with pytest.raises(ValueError, match=message):
+            run_on_valley(0)[1].restore_state(StateReader(damaged, "state"))

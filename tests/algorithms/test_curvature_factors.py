@@ -16,7 +16,6 @@ from groupps.algorithms.curvature_factors import (
 from groupps.algorithms.groups import GrouPSConfig
 from groupps.algorithms.groups import profile as groups_profile
 from groupps.algorithms.latent_search import FLAT_FACTORS
-from groupps.state import StateReader
 from groupps.tasks import make_task
 from groupps.tasks.synergy import subspace_angles_deg
 
@@ -137,25 +136,15 @@ def test_on_the_valley_the_factors_find_the_synergies_and_w_follows():
 
 
 def test_the_factors_resume_exactly_and_damaged_ones_are_refused(tmp_path):
-    task, stopped = run_on_valley(5)
-    _, straight = run_on_valley(5)
-    stopped.save(tmp_path / "opt.ckpt")
-    resumed = GrouPS.load(tmp_path / "opt.ckpt")
-    for opt in (resumed, straight):
-        for _ in range(3):
-            k = opt.ask()
-            opt.tell(k, task.returns(k))
+    stopped, resumed, straight = problems.resumed_beside_straight(run_on_valley, tmp_path / "opt.ckpt")
     np.testing.assert_array_equal(resumed.mean, straight.mean)
     np.testing.assert_array_equal(resumed._curvature.u, straight._curvature.u)
-    for damage, message in (
+    damages = (
         ({"steps": np.zeros((3, 2, 2))}, "steps"),
         ({"iteration": np.full(15 * 5, 99)}, "iteration"),
         ({"u": np.zeros((3, 3))}, "u"),
-    ):
-        state = stopped.state()
-        state["factor_curvature"] = {**state["factor_curvature"], **damage}
-        with pytest.raises(ValueError, match=message):
-            run_on_valley(0)[1].restore_state(StateReader(state, "state"))
+    )
+    problems.refuses_damage(run_on_valley, stopped.state(), "factor_curvature", damages)
 
 
 def test_an_unknown_flat_estimate_is_refused():

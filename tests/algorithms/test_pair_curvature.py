@@ -17,7 +17,6 @@ from groupps.algorithms.pair_curvature import (
     path_gate,
 )
 from groupps.algorithms.progress_path import EVIDENCE_RATE, FULL_SHARE_RATIO, NO_SHARE_RATIO
-from groupps.state import StateReader
 from groupps.tasks.synergy import subspace_angles_deg
 
 from . import problems
@@ -169,23 +168,13 @@ def test_on_the_valley_the_pairs_find_the_synergies_and_the_flat_moment_enters_t
 
 
 def test_the_curvature_resumes_exactly_and_a_damaged_one_is_refused(tmp_path):
-    task, stopped = run_on_valley(5)
-    _, straight = run_on_valley(5)
-    stopped.save(tmp_path / "opt.ckpt")
-    resumed = GrouPS.load(tmp_path / "opt.ckpt")
-    for opt in (resumed, straight):
-        for _ in range(3):
-            k = opt.ask()
-            opt.tell(k, task.returns(k))
+    stopped, resumed, straight = problems.resumed_beside_straight(run_on_valley, tmp_path / "opt.ckpt")
     np.testing.assert_array_equal(resumed.mean, straight.mean)
     np.testing.assert_array_equal(resumed._curvature.total, straight._curvature.total)
     np.testing.assert_array_equal(resumed._curvature.evidence.normal, straight._curvature.evidence.normal)
     assert resumed._curvature.evidence.evidence == straight._curvature.evidence.evidence > 0
-    for damage, message in (({"total": np.zeros((3, 3))}, "total"), ({"evidence": 1.0}, "evidence")):
-        state = stopped.state()
-        state["pair_curvature"] = {**state["pair_curvature"], **damage}
-        with pytest.raises(ValueError, match=message):
-            run_on_valley(0)[1].restore_state(StateReader(state, "state"))
+    damages = (({"total": np.zeros((3, 3))}, "total"), ({"evidence": 1.0}, "evidence"))
+    problems.refuses_damage(run_on_valley, stopped.state(), "pair_curvature", damages)
 
 
 @pytest.mark.parametrize(("flat_share", "path_weight"), [(-0.1, 0.0), (1.0, 0.0), (0.5, 0.5), ("0.3", 0.0)])
