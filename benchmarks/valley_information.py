@@ -13,10 +13,8 @@ sums ``f(M + y_j) + f(M - y_j)`` carry no gradient but the curvature
 (`groupps.algorithms.pair_curvature`): the iterations' estimates are summed, each weighed by the
 inverse square of its noise (`PairCurvature`, as GrouPS's ``flat_share`` sums them, here without
 feeding them back), and the eigenvectors of the two lowest eigenvalues, the flattest directions,
-estimate span(W\\*) too; so do the top two directions of the factors fitted to the same sums
-(`FactorCurvature`, as ``flat_estimate="factors"`` fits them, with K = 6 factors). At iterations
-10, 25, 50 and the last, the largest principal angle to span(W\\*) of the pairs' sum, of the
-shifts' sum, of the curvature's sum, of the factors and of W. Rows go to
+estimate span(W\\*) too. At iterations 10, 25, 50 and the last, the largest principal angle to
+span(W\\*) of the pairs' sum, of the shifts' sum, of the curvature's sum and of W. Rows go to
 ``benchmarks/results/valley-information.csv``, medians per task to ``valley-information.md``, with
 the iterations an estimator of fixed direction would need for 20 degrees
 (`fixed_direction_iterations`).
@@ -30,7 +28,6 @@ import numpy as np
 from progress_pool import run_jobs, sweep_parser
 
 from groupps.algorithms import make_optimizer
-from groupps.algorithms.curvature_factors import FactorCurvature
 from groupps.algorithms.pair_curvature import PairCurvature
 from groupps.experiments import store
 from groupps.experiments.backends import one_blas_thread
@@ -43,7 +40,7 @@ RESULTS = Path(__file__).parent / "results"
 TASKS = ("valley-36", "valley-72", "valley-144")
 AT = (10, 25, 50)
 """The iterations reported besides the last."""
-ESTIMATES = ("pairs", "shifts", "curvature", "factors", "W")
+ESTIMATES = ("pairs", "shifts", "curvature", "W")
 
 
 def fixed_direction_iterations(
@@ -90,7 +87,6 @@ def one_run(job: tuple[str, int, int]) -> list[dict[str, object]]:
         )  # fmt: skip
         pairs_sum, shifts_sum = np.zeros(opt.shape), np.zeros(opt.shape)
         curvature = PairCurvature.empty(task.action_dim)
-        factors = FactorCurvature.empty(opt.latent_dim, task.action_dim, task.features.shape[1])
         metric = task.features.T @ task.features
         for iteration in range(1, iterations + 1):
             before = opt.mean
@@ -104,7 +100,6 @@ def one_run(job: tuple[str, int, int]) -> list[dict[str, object]]:
             pairs_sum -= np.tensordot(difference, steps, axes=1) / np.mean(np.sum(steps**2, axis=(1, 2)))
             sums = cost[: k.shape[0] - half] + cost[half:]
             curvature.observe(sums, steps, metric, covariance)
-            factors.observe(sums, steps, metric)
             opt.tell(k, returns)
             shifts_sum += opt.mean - before
             if iteration in AT or iteration == iterations:
@@ -112,7 +107,6 @@ def one_run(job: tuple[str, int, int]) -> list[dict[str, object]]:
                     "pairs": top_subspace_angle(task, pairs_sum),
                     "shifts": top_subspace_angle(task, shifts_sum),
                     "curvature": flattest_subspace_angle(task, curvature.total),
-                    "factors": top_subspace_angle(task, factors.u),
                     "W": float(subspace_angles_deg(task.synergies, opt.w).max()),
                 }
                 rows += [
@@ -133,7 +127,6 @@ def main() -> None:
         "pairs": "the pairs' gradient, summed",
         "shifts": "the mean's shifts, summed",
         "curvature": "the pairs' curvature, summed",
-        "factors": "the pairs' curvature as factors",
         "W": "GrouPS's W",
     }
     lines = [

@@ -1,7 +1,7 @@
 """How wide the search starts, against how soon its mean is below its start on the valley (run on
 demand):
 
-    python benchmarks/valley_start.py [--seeds 10] [--iterations 100] [--workers 2]
+    python benchmarks/valley_start.py [--seeds 10] [--iterations 100] [--workers 2] [--tables]
 
 GrouPS's ``progress`` profile starts at ``initial_variance`` v times the task's exploration scale
 for the noise and as much again in the latent part (2 v in all per entry); the default and the
@@ -54,47 +54,65 @@ def last_at_or_above_start(ratios: np.ndarray) -> int:
     return int(above[-1]) + 1 if above.size else 0
 
 
-def main() -> None:
-    args = sweep_parser(__doc__.splitlines()[0]).parse_args()
-    arms = [("groups", "progress", v) for v in VARIANCES] + [*AT_THEIR_START, PEER]
-    jobs = [
-        (method, profile, v, c, seed, args.iterations)
-        for method, profile, v in arms
-        for c in CONDITIONS
-        for seed in range(args.seeds)
-    ]
-    ratios = run_jobs(error_ratios, jobs, args.workers, initializer=one_blas_thread)
-    rows = []
-    for (method, profile, v, c, seed, _), r in zip(jobs, ratios, strict=True):
-        e = np.array(r)
-        rows.append({
-            "method": method, "profile": profile, "initial_variance": v, "condition": c, "seed": seed,
-            "worst_after_10": float(e[10:].max()), "last_above_start": last_at_or_above_start(e),
-            "final": float(e[-1]),
-        })  # fmt: skip
-    RESULTS.mkdir(exist_ok=True)
-    with open(RESULTS / "valley-start.csv", "w", newline="") as f:
-        writer = csv.DictWriter(f, fieldnames=list(rows[0]))
-        writer.writeheader()
-        writer.writerows(rows)
+def table(rows: list[dict[str, object]], arms: list[tuple[str, str, float]], iterations: int) -> str:
+    """The markdown table of the per-seed rows, one row per arm and condition."""
     lines = [
         f"| method | start variance | condition | worst after the 10th update | seeds below from the 10th"
-        f" | last update at or above the start (median, max) | error at {args.iterations} |",
+        f" | last update at or above the start (median, max) | error at {iterations} |",
         "|---|---|---|---|---|---|---|",
     ]
     for method, profile, v in arms:
         for c in CONDITIONS:
-            arm = [r for r in rows if (r["method"], r["initial_variance"], r["condition"]) == (method, v, c)]
-            worst = np.array([r["worst_after_10"] for r in arm])
-            last = np.array([r["last_above_start"] for r in arm])
-            final = np.array([r["final"] for r in arm])
+            arm = [
+                r
+                for r in rows
+                if (r["method"], r["profile"], float(r["initial_variance"]), float(r["condition"]))
+                == (method, profile, v, c)
+            ]
+            worst = np.array([float(r["worst_after_10"]) for r in arm])
+            last = np.array([int(r["last_above_start"]) for r in arm])
+            final = np.array([float(r["final"]) for r in arm])
             below = f"{int(np.sum(last < 10))} of {len(arm)}"
             lines.append(
                 f"| {method} {profile} | {v:g} | {c:g} | {worst.max():.3f} | {below}"
                 f" | {np.median(last):g}, {last.max()} | {final.mean():.3f} ± {final.std(ddof=1):.3f} |"
             )
-    (RESULTS / "valley-start.md").write_text("\n".join(lines) + "\n")
-    print("\n".join(lines))
+    return "\n".join(lines) + "\n"
+
+
+def main() -> None:
+    parser = sweep_parser(__doc__.splitlines()[0])
+    parser.add_argument("--tables", action="store_true", help="write the table from the CSV file only")
+    args = parser.parse_args()
+    arms = [("groups", "progress", v) for v in VARIANCES] + [*AT_THEIR_START, PEER]
+    path = RESULTS / "valley-start.csv"
+    if args.tables:
+        with open(path, newline="") as f:
+            rows: list[dict[str, object]] = list(csv.DictReader(f))
+    else:
+        jobs = [
+            (method, profile, v, c, seed, args.iterations)
+            for method, profile, v in arms
+            for c in CONDITIONS
+            for seed in range(args.seeds)
+        ]
+        ratios = run_jobs(error_ratios, jobs, args.workers, initializer=one_blas_thread)
+        rows = []
+        for (method, profile, v, c, seed, _), r in zip(jobs, ratios, strict=True):
+            e = np.array(r)
+            rows.append({
+                "method": method, "profile": profile, "initial_variance": v, "condition": c,
+                "seed": seed, "worst_after_10": float(e[10:].max()),
+                "last_above_start": last_at_or_above_start(e), "final": float(e[-1]),
+            })  # fmt: skip
+        RESULTS.mkdir(exist_ok=True)
+        with open(path, "w", newline="") as f:
+            writer = csv.DictWriter(f, fieldnames=list(rows[0]))
+            writer.writeheader()
+            writer.writerows(rows)
+    text = table(rows, arms, args.iterations)
+    (RESULTS / "valley-start.md").write_text(text)
+    print(text)
 
 
 if __name__ == "__main__":

@@ -100,8 +100,19 @@ def test_the_valley_pages_ablation_tables_are_the_results_files():
         "flat-share-0.1.md",
         "flat-share-0.1-seeds10-19.md",
         "valley-groups.md",
+        "valley-groups-factors.md",
         "flat-share-0.1-1000.md",
         "flat-gate.md",
+        "ablation-flat-factors-final.md",
+        "ablation-flat-factors-synergy-60-synergy-120-final.md",
+        "ablation-flat-factors-valley-36-valley-72-final.md",
+        "ablation-flat-factors-valley-144-final.md",
+        "ablation-flat-factors-valley-36-valley-72-angles.md",
+        "ablation-flat-factors-valley-144-angles.md",
+        "ablation-flat-factors-300-valley-36-valley-72-final.md",
+        "ablation-flat-factors-300-valley-144-final.md",
+        "ablation-flat-factors-300-valley-36-valley-72-angles.md",
+        "ablation-flat-factors-300-valley-144-angles.md",
     ):
         assert (ROOT / "benchmarks" / "results" / name).read_text().strip() in page, name
 
@@ -114,6 +125,10 @@ def test_the_valley_pages_family_tables_are_generated_from_the_summaries():
     for name in ("valley-summary.csv", "valley-cmaes-mirrored-sepcma-mirrored-vkdcma-mirrored-summary.csv"):
         assert module.scaling_table(read_csv(ROOT / "benchmarks" / "results" / name)) in page, name
     assert (ROOT / "benchmarks" / "results" / "valley-start.md").read_text().strip() in page
+    factors_fig4 = read_csv(
+        ROOT / "benchmarks" / "results" / "fig4-groups-factors-pepper-factors-summary.csv"
+    )
+    assert module.experiment_table(factors_fig4) in page
 
 
 def test_the_fig4_pages_tables_are_generated_from_the_summaries():

@@ -183,3 +183,19 @@ def test_the_gate_from_the_start_keeps_the_flat_share_off_a_null_space():
     late, early = idle_share_of_memory("path"), idle_share_of_memory("path-from-start")
     assert late > 0.6
     assert early < 0.4
+
+
+def test_with_state_features_the_factors_read_the_mean_metric_of_the_rollouts():
+    """State features that every rollout shares are the time features: the same three updates."""
+    task = make_task("valley-36")
+    config = groups_profile("factors").scaled_exploration(task.exploration_scale)
+    with_states, with_time = (GrouPS(task.features, task.groupings["true"], config, seed=2) for _ in range(2))
+    for _ in range(3):
+        k = with_states.ask()
+        states = np.broadcast_to(task.features, (k.shape[0], *task.features.shape)).copy()
+        with_states.tell(k, task.returns(k), features=states)
+        k = with_time.ask()
+        with_time.tell(k, task.returns(k))
+    assert with_time._curvature.u is not None
+    np.testing.assert_allclose(with_states._curvature.u, with_time._curvature.u, atol=1e-8)
+    np.testing.assert_allclose(with_states.mean, with_time.mean, atol=1e-10)
