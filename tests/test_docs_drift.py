@@ -113,6 +113,7 @@ def test_the_valley_pages_ablation_tables_are_the_results_files():
         "ablation-flat-factors-300-valley-144-final.md",
         "ablation-flat-factors-300-valley-36-valley-72-angles.md",
         "ablation-flat-factors-300-valley-144-angles.md",
+        "ablation-flat-factors-1000-final.md",
     ):
         assert (ROOT / "benchmarks" / "results" / name).read_text().strip() in page, name
 
