@@ -130,6 +130,8 @@ def test_the_valley_pages_family_tables_are_generated_from_the_summaries():
         ROOT / "benchmarks" / "results" / "fig4-groups-factors-pepper-factors-summary.csv"
     )
     assert module.experiment_table(factors_fig4) in page
+    leglift = script("leglift_table")
+    assert leglift.table(ROOT / "benchmarks" / "results" / "leglift-groups-factors-pepper-factors") in page
 
 
 def test_the_fig4_pages_tables_are_generated_from_the_summaries():
