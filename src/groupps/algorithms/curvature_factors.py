@@ -30,7 +30,7 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.optimize import minimize
 
-from groupps.algorithms.pair_curvature import FLAT_EVIDENCE_RATE, FLAT_RATIO_CAP, MINIMUM_PAIRS
+from groupps.algorithms.pair_curvature import FLAT_EVIDENCE_RATE, MINIMUM_PAIRS, flat_moment_along
 from groupps.algorithms.progress_path import CurvatureEvidence, pair_regression
 from groupps.state import StateReader
 
@@ -196,23 +196,15 @@ class FactorCurvature:
         """(D, D) positive semi-definite, trace 1: ``sum_i g_i v_i v_i^T / sum_i g_i`` over the
         directions v_i of span(U), whose curvature is ``lambda_i = a - s_i^2`` (s_i U's singular
         values), ``g_i = max(mean / lambda_i - 1, 0)`` (lambda_i below ``mean / FLAT_RATIO_CAP``
-        counted as that), ``mean`` the curvature's mean over the D directions; as
-        `PairCurvature.flat_moment` with the estimate ``a I - U U^T``. None before a fit, or when
-        the mean is not positive or U is zero."""
+        counted as that), ``mean`` the curvature's mean over the D directions
+        (`flat_moment_along`, as `PairCurvature.flat_moment` with the estimate ``a I - U U^T``).
+        None before a fit, or when the mean is not positive or U is zero."""
         if self.u is None:
             return None
-        d = self.u.shape[0]
         basis, triangle = np.linalg.qr(self.u)
         squares, rotation = np.linalg.eigh(triangle @ triangle.T)
-        mean = self.constant - float(squares.sum()) / d
-        if not mean > 0.0:
-            return None
-        curvature = np.maximum(self.constant - squares, mean / FLAT_RATIO_CAP)
-        gains = np.maximum(mean / curvature - 1.0, 0.0)
-        if not gains.sum() > 0.0:
-            return None
-        directions = basis @ rotation
-        return (directions * (gains / gains.sum())) @ directions.T
+        mean = self.constant - float(squares.sum()) / self.u.shape[0]
+        return flat_moment_along(self.constant - squares, basis @ rotation, mean)
 
     def state(self) -> dict[str, Any]:
         """The remembered pairs, the factors and the evidence, for a checkpoint."""

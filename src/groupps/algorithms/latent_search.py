@@ -540,7 +540,7 @@ class LatentSearch(Optimizer):
         told steps (H, D, p) around the M that drew them at unit scale (drawn at ``sigma``; TPA's
         pair, not drawn from the exploration, left out), and its flat moment at the trace of the
         ``kept`` steps' moment with the share of ``flat_share`` it earns (let through by the
-        ``path_moment``, the advanced path's (D, D), under ``flat_gate="path"``): a list of that
+        ``path_moment``, the advanced path's (D, D), under either path gate): a list of that
         one stand-in for the memory, or none yet. The moment's estimate whitens the pairs by the
         covariance that drew them, in the fit's metric; the factors read them as drawn, in the
         features' own metric (``features`` (H, T, p) as given to `tell`, or None)."""

@@ -106,6 +106,20 @@ def curvature_estimate(
     )
 
 
+def flat_moment_along(curvatures: Array, directions: Array, mean: float) -> Array | None:
+    """(D, D) positive semi-definite, trace 1: ``sum_i g_i v_i v_i^T / sum_i g_i`` over the
+    orthonormal ``directions`` (D, m) v_i with ``curvatures`` (m,) lambda_i, ``g_i = max(mean /
+    lambda_i - 1, 0)`` (lambda_i below ``mean / FLAT_RATIO_CAP`` counted as that), ``mean`` the
+    curvature's mean over all D directions: the directions flatter than average, the flatter the
+    wider. None when the mean is not positive or no direction is flatter than it."""
+    if not mean > 0.0:
+        return None
+    gains = np.maximum(mean / np.maximum(curvatures, mean / FLAT_RATIO_CAP) - 1.0, 0.0)
+    if not gains.sum() > 0.0:
+        return None
+    return (directions * (gains / gains.sum())) @ directions.T
+
+
 PATH_GATE = (1.5, 2.5)
 """The `path_concentration` at which `path_gate` opens: closed at or below the first, open at or
 above the second. Set from one seed's traces, where the concentration is 3 to 8 from the 10th
@@ -196,10 +210,4 @@ class PairCurvature:
         mean: the directions flatter than average, the flatter the wider. None before an estimate,
         or when no direction is flatter than average or the mean is not positive."""
         eigenvalues, vectors = np.linalg.eigh(self.total)
-        mean = float(eigenvalues.mean())
-        if not mean > 0.0:
-            return None
-        gains = np.maximum(mean / np.maximum(eigenvalues, mean / FLAT_RATIO_CAP) - 1.0, 0.0)
-        if not gains.sum() > 0.0:
-            return None
-        return (vectors * (gains / gains.sum())) @ vectors.T
+        return flat_moment_along(eigenvalues, vectors, float(eigenvalues.mean()))
