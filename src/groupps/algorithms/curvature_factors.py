@@ -24,7 +24,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
 from numpy.typing import NDArray
@@ -205,6 +205,9 @@ class FactorCurvature:
         squares, rotation = np.linalg.eigh(triangle @ triangle.T)
         mean = self.constant - float(squares.sum()) / self.u.shape[0]
         return flat_moment_along(self.constant - squares, basis @ rotation, mean)
+
+    STATE_KEY: ClassVar[str] = "factor_curvature"
+    """The key of `state` in a search's checkpoint."""
 
     def state(self) -> dict[str, Any]:
         """The remembered pairs, the factors and the evidence, for a checkpoint."""

@@ -639,16 +639,7 @@ class LatentSearch(Optimizer):
             "step_size": None if self.step_size is None else self.step_size.state(),
             "memory": None if self._memory is None else self._memory.state(),
             **({} if self._path is None else {"progress_path": self._path.vector}),
-            **(
-                {"pair_curvature": {"total": self._curvature.total, **self._curvature.evidence.state()}}
-                if isinstance(self._curvature, PairCurvature)
-                else {}
-            ),
-            **(
-                {"factor_curvature": self._curvature.state()}
-                if isinstance(self._curvature, FactorCurvature)
-                else {}
-            ),
+            **({} if self._curvature is None else {self._curvature.STATE_KEY: self._curvature.state()}),
             **(
                 {"progress_curvature": self._path.curvature.state()}
                 if self._path is not None and self.config.path_share == "curvature"
@@ -673,12 +664,8 @@ class LatentSearch(Optimizer):
             self._path.vector = state.array("progress_path", (d, p))
             if self.config.path_share == "curvature":
                 self._path.curvature.restore(state.child("progress_curvature"))
-        if isinstance(self._curvature, PairCurvature):
-            stored = state.child("pair_curvature")
-            self._curvature.total = stored.array("total", (d, d))
-            self._curvature.evidence.restore(stored)
-        elif isinstance(self._curvature, FactorCurvature):
-            self._curvature.restore(state.child("factor_curvature"))
+        if self._curvature is not None:
+            self._curvature.restore(state.child(self._curvature.STATE_KEY))
         self.posterior = None
         super().restore_state(state)
 

@@ -27,11 +27,13 @@ the moment has not seen, curve over its directions than elsewhere.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any, ClassVar
 
 import numpy as np
 from numpy.typing import NDArray
 
 from groupps.algorithms.progress_path import CurvatureEvidence, pair_regression
+from groupps.state import StateReader
 
 Array = NDArray[np.float64]
 
@@ -211,3 +213,16 @@ class PairCurvature:
         or when no direction is flatter than average or the mean is not positive."""
         eigenvalues, vectors = np.linalg.eigh(self.total)
         return flat_moment_along(eigenvalues, vectors, float(eigenvalues.mean()))
+
+    STATE_KEY: ClassVar[str] = "pair_curvature"
+    """The key of `state` in a search's checkpoint."""
+
+    def state(self) -> dict[str, Any]:
+        """The summed estimates and the evidence, for a checkpoint."""
+        return {"total": self.total, **self.evidence.state()}
+
+    def restore(self, state: StateReader) -> None:
+        """Read back what `state` wrote; ``ValueError`` naming what is damaged."""
+        d = self.total.shape[0]
+        self.total = state.array("total", (d, d))
+        self.evidence.restore(state)
