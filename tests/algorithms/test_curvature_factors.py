@@ -20,6 +20,7 @@ from groupps.tasks import make_task
 from groupps.tasks.synergy import subspace_angles_deg
 
 from . import problems
+from .test_latent_search import _anisotropy_under_random_selection
 
 D, P, R = 12, 3, 2
 RNG = np.random.default_rng(11)
@@ -199,3 +200,26 @@ def test_with_state_features_the_factors_read_the_mean_metric_of_the_rollouts():
     assert with_time._curvature.u is not None
     np.testing.assert_allclose(with_states._curvature.u, with_time._curvature.u, atol=1e-8)
     np.testing.assert_allclose(with_states.mean, with_time.mean, atol=1e-10)
+
+
+@pytest.mark.parametrize(("method", "at_most"), [("GrouPS", 10.0), ("PePPEr", 100.0)])
+def test_under_uninformative_returns_the_factors_share_must_be_earned(method, at_most):
+    """Returns that ignore the controllers (D = 60, 40 updates): the factors fitted to the first
+    iterations' 15 to 45 pairs, fewer sums than U's 360 numbers, find flat directions in the noise,
+    and the path, made of the same iterations' shifts, lies along them (a concentration of 5 to 6,
+    the gate open). With the share kept until the evidence builds up, GrouPS's exploration ends with
+    its largest eigenvalue 21 times its median on seed 0; earned only by the evidence, at most
+    ``at_most``, the default's bound (with the moment estimate 4.6 to 7.8)."""
+    kept = _anisotropy_under_random_selection(method, 0, **FLAT_FACTORS)
+    earned = [
+        _anisotropy_under_random_selection(method, seed, **FLAT_FACTORS, flat_evidence="earned")
+        for seed in range(2)
+    ]
+    if method == "GrouPS":
+        assert kept > 15.0
+    assert max(earned) < at_most, earned
+
+
+def test_an_unknown_flat_evidence_is_refused():
+    with pytest.raises(ValueError, match="flat_evidence"):
+        GrouPSConfig(flat_evidence="assumed")

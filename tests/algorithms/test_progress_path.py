@@ -78,6 +78,17 @@ def test_the_share_follows_the_curvature_once_the_evidence_builds_up():
     assert steeper.share(0.2) == pytest.approx(0.2 * (1 - e))
 
 
+def test_a_share_earned_only_is_the_evidence_times_what_the_curvatures_earn():
+    assert CurvatureEvidence(rate=0.1).share(0.2, earned_only=True) == 0.0  # no evidence: none
+    valley, bowl, steeper = evidence_for(1.0, 30.0, 3), evidence_for(3.0, 3.0, 3), evidence_for(3.0, 2.0, 3)
+    e = 1 - (1 - EVIDENCE_RATE) ** 3
+    assert valley.share(0.2, earned_only=True) == pytest.approx(0.2 * e)
+    assert bowl.share(0.2, earned_only=True) == pytest.approx(
+        0.2 * e * (NO_SHARE_RATIO - 1) / (NO_SHARE_RATIO - FULL_SHARE_RATIO)
+    )
+    assert steeper.share(0.2, earned_only=True) == 0.0
+
+
 def run_on_valley(condition, iterations=30):
     return problems.run_on_valley("progress", iterations, condition, path_share="curvature")
 

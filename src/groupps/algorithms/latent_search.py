@@ -144,6 +144,13 @@ class LatentSearchConfig(Config):
         memory's time: on a null space, such as the synergy task's idle joints, they are found
         early and would take the share until the gate acts). Needs the path (``path_weight > 0``)
         and ``flat_share > 0``
+    flat_evidence
+        how the flat share is earned: ``"kept"``, as the path's share is (``path_share``): whole
+        until the next iterations' pairs have built up evidence, then as far as they earn it; or
+        ``"earned"``, only as far as they earn it, nothing at first. Under returns that carry no
+        information the factors (``flat_estimate="factors"``), fitted to the first iterations'
+        few pairs, find flat directions in the noise that the path, made of the same shifts, lies
+        along: kept, their share makes the exploration anisotropic (``docs/valley.md``)
     state_fit
         with state features (``features`` given to `tell`):
         ``"controllers"`` fits the kept controllers in the mean metric of the features they saw
@@ -175,6 +182,7 @@ class LatentSearchConfig(Config):
     flat_share: float = 0.1
     flat_estimate: str = "moment"
     flat_gate: str = "path"
+    flat_evidence: str = "kept"
     state_fit: str = "controllers"
 
     def __post_init__(self) -> None:
@@ -193,6 +201,7 @@ class LatentSearchConfig(Config):
         check_choice("path_share", self.path_share, ("fixed", "curvature"))
         check_choice("flat_gate", self.flat_gate, ("none", "path", "path-from-start"))
         check_choice("flat_estimate", self.flat_estimate, ("moment", "factors"))
+        check_choice("flat_evidence", self.flat_evidence, ("kept", "earned"))
         if not (isinstance(self.path_weight, int | float) and 0 <= self.path_weight < 1):
             raise ValueError(f"path_weight must be in [0, 1), got {self.path_weight!r}")
         if not (isinstance(self.flat_share, int | float) and 0 <= self.flat_share < 1 - self.path_weight):
@@ -557,7 +566,8 @@ class LatentSearch(Optimizer):
         moment = self._curvature.flat_moment()
         if moment is None:
             return []
-        share = self._curvature.share(self.config.flat_share)
+        earned_only = self.config.flat_evidence == "earned"
+        share = self._curvature.share(self.config.flat_share, earned_only=earned_only)
         gate_from = {"none": None, "path": round(1 / self.config.path_rate), "path-from-start": 0}
         start = gate_from[self.config.flat_gate]
         if start is not None and self.iteration >= start:

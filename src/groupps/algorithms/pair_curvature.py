@@ -200,10 +200,10 @@ class PairCurvature:
         if estimate is not None:
             self.total = self.total + estimate.hessian / estimate.noise**2
 
-    def share(self, flat_share: float) -> float:
+    def share(self, flat_share: float, *, earned_only: bool = False) -> float:
         """The flat moment's share of the memory: ``flat_share`` as the `evidence` earns it
-        (`CurvatureEvidence.share`)."""
-        return self.evidence.share(flat_share)
+        (`CurvatureEvidence.share`, with its ``earned_only``)."""
+        return self.evidence.share(flat_share, earned_only=earned_only)
 
     def flat_moment(self) -> Array | None:
         """(D, D) positive semi-definite, trace 1: ``sum_i g_i v_i v_i^T / sum_i g_i`` over the

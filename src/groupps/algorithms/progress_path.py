@@ -124,17 +124,19 @@ class CurvatureEvidence:
         h_path, h_rest = np.linalg.solve(self.normal, self.moment)
         return float(h_path / h_rest) if h_rest > 0.0 else None
 
-    def share(self, weight: float) -> float:
+    def share(self, weight: float, *, earned_only: bool = False) -> float:
         """The share of the memory that ``weight`` earns: ``weight`` times ``(1 - e) + e g``, with
         e the `evidence` and g the share the curvatures earn, 1 at a `curvature_ratio` of
         `FULL_SHARE_RATIO` or less, 0 at `NO_SHARE_RATIO` or more (and while the ratio cannot be
         told), linear between. Until the evidence builds up the moment keeps its weight: early on
         the path's joints are still mostly noise, and on a valley the share it takes then is what
-        lets W find the valley."""
+        lets W find the valley. ``earned_only``: ``weight`` times ``e g``, nothing before the
+        evidence builds up (for a moment fitted to the same few pairs it is judged on)."""
         ratio = self.curvature_ratio
         earned = 0.0 if ratio is None else (NO_SHARE_RATIO - ratio) / (NO_SHARE_RATIO - FULL_SHARE_RATIO)
         e = self.evidence
-        return weight * ((1.0 - e) + e * float(np.clip(earned, 0.0, 1.0)))
+        g = float(np.clip(earned, 0.0, 1.0))
+        return weight * (e * g if earned_only else (1.0 - e) + e * g)
 
     def state(self) -> dict[str, Any]:
         """The regressions and the evidence, for a checkpoint."""
