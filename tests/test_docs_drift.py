@@ -132,6 +132,12 @@ def test_the_valley_pages_family_tables_are_generated_from_the_summaries():
     assert module.experiment_table(factors_fig4) in page
     leglift = script("leglift_table")
     assert leglift.table(ROOT / "benchmarks" / "results" / "leglift-groups-factors-pepper-factors") in page
+    for name in ("fig5-groups-factors-summary.csv", "fig6-groups-factors-summary.csv"):
+        assert module.experiment_table(read_csv(ROOT / "benchmarks" / "results" / name)) in page, name
+    factors_valleys = read_csv(
+        ROOT / "benchmarks" / "results" / "valley-groups-factors-pepper-factors-summary.csv"
+    )
+    assert module.scaling_table(factors_valleys) in page
 
 
 def test_the_fig4_pages_tables_are_generated_from_the_summaries():
