@@ -12,9 +12,10 @@ b. the update's time and peak memory (tracemalloc) as D, T and the number of rol
    twice (the other sizes at the paper's values; groups of 4 action dimensions);
 c. the wall time of ``groupps reproduce fig4`` at its default size on 2 workers (kept from the
    last run with ``--skip-fig4``);
-d. a whole ``tell`` of GrouPS's ``classic``, ``adaptive``, ``memory``, ``unmirrored`` and ``default``
-   profiles on the bimanual task (the paper's size, 30 rollouts), after 20 updates, so that the
-   memory is full, against pycma's ``tell`` in the same run, and the bytes the memory holds.
+d. a whole ``tell`` of GrouPS's ``classic``, ``adaptive``, ``memory``, ``unmirrored``, ``default``
+   and ``factors`` profiles on the bimanual task (the paper's size, 30 rollouts), after 20 updates,
+   so that the memory is full, against pycma's ``tell`` in the same run, and the bytes the memory
+   holds.
 
 Times are medians over ``--repeat`` runs; this machine is shared, so compare ratios, not seconds.
 Parts a and b run with one BLAS thread, as every run of ``groupps run`` and ``reproduce`` does
@@ -203,7 +204,7 @@ def profile_tells(repeat: int) -> dict[str, object]:
     """Part d: one whole GrouPS tell per profile against pycma's tell, timed in turn."""
     task = BimanualReaching()
     tells, setups, optimizers = [], [], {}
-    for name in ("classic", "adaptive", "memory", "unmirrored", "default"):
+    for name in ("classic", "adaptive", "memory", "unmirrored", "default", "factors"):
         opt = GrouPS(task.features, task.groupings["four"], profile(name), seed=0)
         for _ in range(20):
             k = opt.ask()
