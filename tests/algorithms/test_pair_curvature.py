@@ -110,10 +110,10 @@ def test_the_share_is_earned_where_the_next_pairs_confirm_the_flat_directions():
         steps = draw_steps(15)
         kept.observe(pair_sums(steps, a), steps, METRIC, COVARIANCE)
         lost.observe(pair_sums(steps, 3 * np.eye(D)), steps, METRIC, COVARIANCE)
-    assert kept.share(0.3) == pytest.approx(0.3)
+    assert kept.evidence.share(0.3) == pytest.approx(0.3)
     e = 1 - (1 - EVIDENCE_RATE) ** 40
     assert lost.evidence.curvature_ratio == pytest.approx(1.0)
-    assert lost.share(0.3) == pytest.approx(
+    assert lost.evidence.share(0.3) == pytest.approx(
         0.3 * (1 - e) + 0.3 * e * (NO_SHARE_RATIO - 1) / (NO_SHARE_RATIO - FULL_SHARE_RATIO)
     )
     np.testing.assert_array_equal(lost.total, a)

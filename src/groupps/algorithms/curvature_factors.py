@@ -147,8 +147,8 @@ class FactorCurvature:
     count
         the iterations with pairs so far
     evidence
-        the `CurvatureEvidence` of the `flat_moment` against the pairs drawn after it, which sets
-        its `share`
+        the `CurvatureEvidence` of the `flat_moment` against the pairs drawn after it, whose
+        `CurvatureEvidence.share` sets the flat moment's share of the memory
     """
 
     rank: int
@@ -187,11 +187,6 @@ class FactorCurvature:
             start = np.random.default_rng(0).standard_normal((d, self.rank)) * START_SCALE / np.sqrt(d)
         labels = np.unique(self.iteration, return_inverse=True)[1]
         self.u, self.constant, _ = fit_curvature_factors(self.steps, self.sums, labels, start)
-
-    def share(self, flat_share: float, *, earned_only: bool = False) -> float:
-        """The flat moment's share of the memory: ``flat_share`` as the `evidence` earns it
-        (`CurvatureEvidence.share`, with its ``earned_only``)."""
-        return self.evidence.share(flat_share, earned_only=earned_only)
 
     def flat_moment(self) -> Array | None:
         """(D, D) positive semi-definite, trace 1: ``sum_i g_i v_i v_i^T / sum_i g_i`` over the

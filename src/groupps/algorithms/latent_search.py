@@ -567,7 +567,7 @@ class LatentSearch(Optimizer):
         if moment is None:
             return []
         earned_only = self.config.flat_evidence == "earned"
-        share = self._curvature.share(self.config.flat_share, earned_only=earned_only)
+        share = self._curvature.evidence.share(self.config.flat_share, earned_only=earned_only)
         gate_from = {"none": None, "path": round(1 / self.config.path_rate), "path-from-start": 0}
         start = gate_from[self.config.flat_gate]
         if start is not None and self.iteration >= start:

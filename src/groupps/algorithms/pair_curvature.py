@@ -179,7 +179,8 @@ class PairCurvature:
         (D, D) ``sum_t hessian_t / noise_t^2``; zero before the first estimate
     evidence
         the `CurvatureEvidence` of the `flat_moment` against the pairs drawn after it
-        (`pair_regression`, out of sample), which sets its `share`
+        (`pair_regression`, out of sample), whose `CurvatureEvidence.share` sets the flat
+        moment's share of the memory
     """
 
     total: Array
@@ -199,11 +200,6 @@ class PairCurvature:
         estimate = curvature_estimate(pair_sums, steps, metric, covariance)
         if estimate is not None:
             self.total = self.total + estimate.hessian / estimate.noise**2
-
-    def share(self, flat_share: float, *, earned_only: bool = False) -> float:
-        """The flat moment's share of the memory: ``flat_share`` as the `evidence` earns it
-        (`CurvatureEvidence.share`, with its ``earned_only``)."""
-        return self.evidence.share(flat_share, earned_only=earned_only)
 
     def flat_moment(self) -> Array | None:
         """(D, D) positive semi-definite, trace 1: ``sum_i g_i v_i v_i^T / sum_i g_i`` over the
