@@ -70,3 +70,18 @@ def refuses_damage(run_on_valley, state, field, damages):
         damaged = {**state, field: {**state[field], **damage}}
         with pytest.raises(ValueError, match=message):
             run_on_valley(0)[1].restore_state(StateReader(damaged, "state"))
+
+
+def anisotropy_under_random_selection(method, seed, **settings):
+    """Largest over median eigenvalue of ``W W^T + diag(1/tau)`` after 40 updates on returns that
+    ignore the controllers, D = 60, 5 time features; ``settings`` change the default's."""
+    from groupps.algorithms import optimizer_class
+
+    phi = gaussian_time_features(20, np.linspace(0, 21, 5), 3.0)
+    rng = np.random.default_rng(seed)
+    opt = optimizer_class(method)(phi, [list(range(30)), list(range(30, 60))], seed=seed, **settings)
+    for _ in range(40):
+        k = opt.ask()
+        opt.tell(k, rng.random(len(k)) + 1)
+    values = np.linalg.eigvalsh(opt.w @ opt.w.T + np.diag(1 / opt.tau[opt.grouping.group_of]))
+    return values[-1] / np.median(values)

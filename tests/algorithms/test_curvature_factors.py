@@ -20,7 +20,6 @@ from groupps.tasks import make_task
 from groupps.tasks.synergy import subspace_angles_deg
 
 from . import problems
-from .test_latent_search import _anisotropy_under_random_selection
 
 D, P, R = 12, 3, 2
 RNG = np.random.default_rng(11)
@@ -210,9 +209,9 @@ def test_under_uninformative_returns_the_factors_share_must_be_earned(method, at
     the gate open). With the share kept until the evidence builds up, GrouPS's exploration ends with
     its largest eigenvalue 21 times its median on seed 0; earned only by the evidence, at most
     ``at_most``, the default's bound (with the moment estimate 4.6 to 7.8)."""
-    kept = _anisotropy_under_random_selection(method, 0, **FLAT_FACTORS)
+    kept = problems.anisotropy_under_random_selection(method, 0, **FLAT_FACTORS)
     earned = [
-        _anisotropy_under_random_selection(method, seed, **FLAT_FACTORS, flat_evidence="earned")
+        problems.anisotropy_under_random_selection(method, seed, **FLAT_FACTORS, flat_evidence="earned")
         for seed in range(2)
     ]
     if method == "GrouPS":

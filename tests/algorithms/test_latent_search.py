@@ -12,6 +12,8 @@ from groupps.algorithms.groups import profile
 from groupps.algorithms.latent_search import NO_PROGRESS
 from groupps.features import gaussian_time_features
 
+from . import problems
+
 D, H = 6, 20
 
 
@@ -121,8 +123,8 @@ def test_under_random_selection_a_shrunk_memory_keeps_the_exploration_near_isotr
     samples of the second moment, where they are nearly one."""
     for seed in range(2):
         levers = {**NO_PROGRESS, "mirrored": mirrored}
-        plain = _anisotropy_under_random_selection(method, seed, memory_shrinkage=False, **levers)
-        shrunk = _anisotropy_under_random_selection(method, seed, **levers)
+        plain = problems.anisotropy_under_random_selection(method, seed, memory_shrinkage=False, **levers)
+        shrunk = problems.anisotropy_under_random_selection(method, seed, **levers)
         assert plain > 50 and shrunk < shrunk_at_most and shrunk < 0.3 * plain, (plain, shrunk)
 
 
@@ -137,22 +139,7 @@ def test_under_random_selection_the_defaults_levers_of_progress_keep_the_explora
     measure it, the path's share is never earned away (``unmirrored`` keeps the levers off for that
     reason): the same runs unmirrored reach 107 to 151 and 161 to 318."""
     for seed in range(2):
-        assert _anisotropy_under_random_selection(method, seed) < at_most
-
-
-def _anisotropy_under_random_selection(method, seed, **settings):
-    """Largest over median eigenvalue of ``W W^T + diag(1/tau)`` after 40 updates on returns that
-    ignore the controllers, D = 60, 5 time features; ``settings`` change the default's."""
-    from groupps.algorithms import optimizer_class
-
-    phi = gaussian_time_features(20, np.linspace(0, 21, 5), 3.0)
-    rng = np.random.default_rng(seed)
-    opt = optimizer_class(method)(phi, [list(range(30)), list(range(30, 60))], seed=seed, **settings)
-    for _ in range(40):
-        k = opt.ask()
-        opt.tell(k, rng.random(len(k)) + 1)
-    values = np.linalg.eigvalsh(opt.w @ opt.w.T + np.diag(1 / opt.tau[opt.grouping.group_of]))
-    return values[-1] / np.median(values)
+        assert problems.anisotropy_under_random_selection(method, seed) < at_most
 
 
 def test_a_checkpoint_of_0_3_with_the_remembered_steps_resumes_with_their_sums():
