@@ -49,9 +49,10 @@ def planted_pairs(iterations, pairs=15):
     return steps @ np.linalg.cholesky(METRIC), sums, labels
 
 
-def test_the_planted_factors_explain_the_sums_exactly_and_none_explain_less():
+@pytest.mark.parametrize("form", ["rows", "gram"])
+def test_the_planted_factors_explain_the_sums_exactly_and_none_explain_less(form):
     steps, sums, labels = planted_pairs(10)
-    loss = curvature_factor_loss(steps, sums, labels)
+    loss = curvature_factor_loss(steps, sums, labels, form=form)
     value, gradient, constant = loss(FACTORS)
     assert value < 1e-20
     np.testing.assert_allclose(gradient, 0.0, atol=1e-9)
@@ -60,9 +61,10 @@ def test_the_planted_factors_explain_the_sums_exactly_and_none_explain_less():
     assert loss(0.5 * FACTORS)[0] > 0.01
 
 
-def test_the_gradient_matches_finite_differences():
+@pytest.mark.parametrize("form", ["rows", "gram"])
+def test_the_gradient_matches_finite_differences(form):
     steps, sums, labels = planted_pairs(6)
-    loss = curvature_factor_loss(steps, sums, labels)
+    loss = curvature_factor_loss(steps, sums, labels, form=form)
     u = RNG.standard_normal((D, R)) * 0.3
     _, gradient, _ = loss(u)
     h = 1e-6
@@ -72,6 +74,18 @@ def test_the_gradient_matches_finite_differences():
         step[index] = h
         numeric[index] = (loss(u + step)[0] - loss(u - step)[0]) / (2 * h)
     np.testing.assert_allclose(gradient, numeric, rtol=1e-5, atol=1e-9)
+
+
+def test_both_forms_give_the_same_loss_gradient_and_constant_and_no_other_form_is_taken():
+    steps, sums, labels = planted_pairs(4)
+    u = RNG.standard_normal((D, R))
+    rows = curvature_factor_loss(steps, sums, labels, form="rows")(u)
+    gram = curvature_factor_loss(steps, sums, labels, form="gram")(u)
+    assert gram[0] == pytest.approx(rows[0], rel=1e-10)
+    np.testing.assert_allclose(gram[1], rows[1], rtol=1e-9, atol=1e-12)
+    assert gram[2] == pytest.approx(rows[2], rel=1e-12)
+    with pytest.raises(ValueError, match="form"):
+        curvature_factor_loss(steps, sums, labels, form="columns")
 
 
 def test_the_fit_recovers_planted_factors_once_the_sums_outnumber_them():

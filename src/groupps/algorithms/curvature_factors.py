@@ -53,7 +53,7 @@ where the constant curvature a is of order one)."""
 
 
 def curvature_factor_loss(
-    steps: Array, sums: Array, iteration: NDArray[np.intp]
+    steps: Array, sums: Array, iteration: NDArray[np.intp], *, form: str = "rows"
 ) -> Callable[[Array], tuple[float, Array, float]]:
     """The least squares of the factor model of the pairs' sums, as a function of U.
 
@@ -65,6 +65,10 @@ def curvature_factor_loss(
         (n,) their sums of the cost
     iteration
         (n,) labels 0..m-1 of the iteration each pair is from (its intercept)
+    form
+        how ``|Y_j^T U|^2`` is computed, the same number either way: ``"rows"`` through the n p
+        columns of the steps (n p D r a call), ``"gram"`` through the steps' Gram matrices
+        ``Y_j Y_j^T`` as ``<Y_j Y_j^T, U U^T>`` (n D^2 a call, after n D^2 p to form them once)
 
     Returns
     -------
@@ -73,7 +77,12 @@ def curvature_factor_loss(
     its value at U = 0 (0 when the sums are explained without U), its gradient (D, r), and that a.
     """
     n, d, p = steps.shape
-    rows = steps.transpose(0, 2, 1).reshape(n * p, d)  # row (j, i): column i of Y_j
+    if form not in ("rows", "gram"):
+        raise ValueError(f"form must be 'rows' or 'gram', got {form!r}")
+    if form == "gram":
+        grams = (steps @ steps.transpose(0, 2, 1)).reshape(n, d * d)
+    else:
+        rows = steps.transpose(0, 2, 1).reshape(n * p, d)  # row (j, i): column i of Y_j
     counts = np.bincount(iteration).astype(np.float64)
 
     def centred(values: Array) -> Array:  # less the mean over the rows of the same iteration
@@ -91,11 +100,18 @@ def curvature_factor_loss(
     base = float(baseline @ baseline)
 
     def loss(u: Array) -> tuple[float, Array, float]:
-        projected = rows @ u  # (n p, r)
-        error, slope = residuals(sums + (projected**2).reshape(n, -1).sum(axis=1))
+        if form == "gram":
+            squares = grams @ (u @ u.T).ravel()
+        else:
+            projected = rows @ u  # (n p, r)
+            squares = (projected**2).reshape(n, -1).sum(axis=1)
+        error, slope = residuals(sums + squares)
         if not base > 0.0:
             return 0.0, np.zeros_like(u), slope
-        gradient = 4.0 * rows.T @ (np.repeat(error, p)[:, None] * projected)
+        if form == "gram":
+            gradient = 4.0 * (error @ grams).reshape(d, d) @ u
+        else:
+            gradient = 4.0 * rows.T @ (np.repeat(error, p)[:, None] * projected)
         return float(error @ error) / base, gradient / base, slope
 
     return loss
@@ -106,10 +122,15 @@ def fit_curvature_factors(
 ) -> tuple[Array, float, float]:
     """U, a and the relative loss of `curvature_factor_loss`, fitted by L-BFGS from ``start`` (D, r).
 
-    Shapes as for `curvature_factor_loss`. The fit is invariant to U's rotations (only ``U U^T``
+    Shapes as for `curvature_factor_loss`, in whichever form costs less a call (``"gram"`` while
+    ``D <= 0.75 p r``). The fit is invariant to U's rotations (only ``U U^T``
     enters), so U is unique only up to one; ``U U^T`` is the curvature's low-rank part."""
     d, r = start.shape
-    loss = curvature_factor_loss(steps, sums, iteration)
+    p = steps.shape[2]
+    # A call costs about D^2 in the Gram form and p D r in the rows' (n = 900, p = 11, r = 6, one
+    # thread: even at D = 50, the Gram form 7 times faster at D = 12, twice as slow at D = 72).
+    form = "gram" if d <= 0.75 * p * r else "rows"
+    loss = curvature_factor_loss(steps, sums, iteration, form=form)
 
     def objective(flat: Array) -> tuple[float, Array]:
         value, gradient, _ = loss(flat.reshape(d, r))
