@@ -24,8 +24,8 @@ each run is built by :class:`groupps.experiments.runner.RunSpec`, so its numbers
 - ``flat-factors``: the default profile against itself with the flat directions read from the
   curvature fitted as factors (``flat_estimate="factors"``) at flat shares 0.1 (the default's), 0.2
   and 0.3, and at 0.3 and 0.2 with the path's gate from the first iteration
-  (``flat_gate="path-from-start"``), at 0.3 so gated with the share earned only by the evidence
-  (``flat_evidence="earned"``), beside the mirrored CMA-ES family (``docs/valley.md``);
+  (``flat_gate="path-from-start"``), at 0.3, 0.5 and 0.7 so gated with the share earned only by
+  the evidence (``flat_evidence="earned"``), beside the mirrored CMA-ES family (``docs/valley.md``);
 - ``progress``: ``es`` against itself with the priors in absolute units (as before
   ``relative_priors``), with each lever of the ``progress`` profile alone (M started at the kept
   mean, the memory around the previous M, the evolution path in the memory), the first and the last
@@ -174,11 +174,14 @@ STUDIES: dict[str, tuple[Method, ...]] = {
             )
             for share in (0.3, 0.2)
         ),
-        (
-            "GrouPS default, flat directions from factors at 0.3 gated from the start, the share earned only",
-            "groups",
-            "default",
-            FACTORS | {"flat_share": 0.3, "flat_gate": "path-from-start", "flat_evidence": "earned"},
+        *(
+            (
+                f"GrouPS default, flat directions from factors at {share} gated from the start, the share earned only",
+                "groups",
+                "default",
+                FACTORS | {"flat_share": share, "flat_gate": "path-from-start", "flat_evidence": "earned"},
+            )
+            for share in (0.3, 0.5, 0.7)
         ),
         ("CMA-ES + mirrored sampling", "cmaes", "mirrored", {}),
         ("sep-CMA-ES + mirrored sampling", "sepcma", "mirrored", {}),
