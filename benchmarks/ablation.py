@@ -176,7 +176,8 @@ STUDIES: dict[str, tuple[Method, ...]] = {
         ),
         *(
             (
-                f"GrouPS default, flat directions from factors at {share} gated from the start, the share earned only",
+                f"GrouPS default, flat directions from factors at {share} gated from the start, "
+                "the share earned only",
                 "groups",
                 "default",
                 FACTORS | {"flat_share": share, "flat_gate": "path-from-start", "flat_evidence": "earned"},
