@@ -52,6 +52,31 @@ START_SCALE = 0.3
 where the constant curvature a is of order one)."""
 
 
+def factor_squares(
+    steps: Array, form: str
+) -> tuple[Callable[[Array], Array], Callable[[Array, Array], Array]]:
+    """``|Y_j^T U|^2`` for the steps (n, D, p) as a function of U (D, r), giving (n,), and the
+    gradient in U of ``2 sum_j e_j |Y_j^T U|^2`` as a function of e (n,) and U, giving (D, r).
+
+    ``form``: ``"rows"`` through the n p columns of the steps (n p D r a call), ``"gram"`` through
+    the steps' Gram matrices ``Y_j Y_j^T`` as ``<Y_j Y_j^T, U U^T>`` (n D^2 a call, after n D^2 p
+    to form them once); the same numbers either way."""
+    n, d, p = steps.shape
+    if form == "gram":
+        grams = (steps @ steps.transpose(0, 2, 1)).reshape(n, d * d)
+        return (
+            lambda u: grams @ (u @ u.T).ravel(),
+            lambda error, u: 4.0 * (error @ grams).reshape(d, d) @ u,
+        )
+    if form == "rows":
+        rows = steps.transpose(0, 2, 1).reshape(n * p, d)  # row (j, i): column i of Y_j
+        return (
+            lambda u: ((rows @ u) ** 2).reshape(n, -1).sum(axis=1),
+            lambda error, u: 4.0 * rows.T @ (np.repeat(error, p)[:, None] * (rows @ u)),
+        )
+    raise ValueError(f"form must be 'rows' or 'gram', got {form!r}")
+
+
 def curvature_factor_loss(
     steps: Array, sums: Array, iteration: NDArray[np.intp], *, form: str = "rows"
 ) -> Callable[[Array], tuple[float, Array, float]]:
@@ -66,9 +91,7 @@ def curvature_factor_loss(
     iteration
         (n,) labels 0..m-1 of the iteration each pair is from (its intercept)
     form
-        how ``|Y_j^T U|^2`` is computed, the same number either way: ``"rows"`` through the n p
-        columns of the steps (n p D r a call), ``"gram"`` through the steps' Gram matrices
-        ``Y_j Y_j^T`` as ``<Y_j Y_j^T, U U^T>`` (n D^2 a call, after n D^2 p to form them once)
+        how ``|Y_j^T U|^2`` is computed (`factor_squares`)
 
     Returns
     -------
@@ -76,13 +99,7 @@ def curvature_factor_loss(
     ``sums_j = c_t(j) + a tr(Y_j Y_j^T) - |Y_j^T U|^2`` at the best intercepts and a, divided by
     its value at U = 0 (0 when the sums are explained without U), its gradient (D, r), and that a.
     """
-    n, d, p = steps.shape
-    if form not in ("rows", "gram"):
-        raise ValueError(f"form must be 'rows' or 'gram', got {form!r}")
-    if form == "gram":
-        grams = (steps @ steps.transpose(0, 2, 1)).reshape(n, d * d)
-    else:
-        rows = steps.transpose(0, 2, 1).reshape(n * p, d)  # row (j, i): column i of Y_j
+    squares_of, gradient_of = factor_squares(steps, form)
     counts = np.bincount(iteration).astype(np.float64)
 
     def centred(values: Array) -> Array:  # less the mean over the rows of the same iteration
@@ -100,19 +117,10 @@ def curvature_factor_loss(
     base = float(baseline @ baseline)
 
     def loss(u: Array) -> tuple[float, Array, float]:
-        if form == "gram":
-            squares = grams @ (u @ u.T).ravel()
-        else:
-            projected = rows @ u  # (n p, r)
-            squares = (projected**2).reshape(n, -1).sum(axis=1)
-        error, slope = residuals(sums + squares)
+        error, slope = residuals(sums + squares_of(u))
         if not base > 0.0:
             return 0.0, np.zeros_like(u), slope
-        if form == "gram":
-            gradient = 4.0 * (error @ grams).reshape(d, d) @ u
-        else:
-            gradient = 4.0 * rows.T @ (np.repeat(error, p)[:, None] * projected)
-        return float(error @ error) / base, gradient / base, slope
+        return float(error @ error) / base, gradient_of(error, u) / base, slope
 
     return loss
 
