@@ -52,11 +52,9 @@ START_SCALE = 0.3
 where the constant curvature a is of order one)."""
 
 
-def factor_squares(
-    steps: Array, form: str
-) -> tuple[Callable[[Array], Array], Callable[[Array, Array], Array]]:
-    """``|Y_j^T U|^2`` for the steps (n, D, p) as a function of U (D, r), giving (n,), and the
-    gradient in U of ``2 sum_j e_j |Y_j^T U|^2`` as a function of e (n,) and U, giving (D, r).
+def factor_squares(steps: Array, form: str) -> Callable[[Array], tuple[Array, Callable[[Array], Array]]]:
+    """``|Y_j^T U|^2`` for the steps (n, D, p) as a function of U (D, r): it gives the squares (n,)
+    and the gradient in U of ``2 sum_j e_j |Y_j^T U|^2`` as a function of e (n,), giving (D, r).
 
     ``form``: ``"rows"`` through the n p columns of the steps (n p D r a call), ``"gram"`` through
     the steps' Gram matrices ``Y_j Y_j^T`` as ``<Y_j Y_j^T, U U^T>`` (n D^2 a call, after n D^2 p
@@ -64,16 +62,20 @@ def factor_squares(
     n, d, p = steps.shape
     if form == "gram":
         grams = (steps @ steps.transpose(0, 2, 1)).reshape(n, d * d)
-        return (
-            lambda u: grams @ (u @ u.T).ravel(),
-            lambda error, u: 4.0 * (error @ grams).reshape(d, d) @ u,
-        )
+
+        def through_grams(u: Array) -> tuple[Array, Callable[[Array], Array]]:
+            return grams @ (u @ u.T).ravel(), lambda error: 4.0 * (error @ grams).reshape(d, d) @ u
+
+        return through_grams
     if form == "rows":
         rows = steps.transpose(0, 2, 1).reshape(n * p, d)  # row (j, i): column i of Y_j
-        return (
-            lambda u: ((rows @ u) ** 2).reshape(n, -1).sum(axis=1),
-            lambda error, u: 4.0 * rows.T @ (np.repeat(error, p)[:, None] * (rows @ u)),
-        )
+
+        def through_rows(u: Array) -> tuple[Array, Callable[[Array], Array]]:
+            projected = rows @ u  # (n p, r), once for the squares and their gradient
+            squares = (projected**2).reshape(n, -1).sum(axis=1)
+            return squares, lambda error: 4.0 * rows.T @ (np.repeat(error, p)[:, None] * projected)
+
+        return through_rows
     raise ValueError(f"form must be 'rows' or 'gram', got {form!r}")
 
 
@@ -99,7 +101,7 @@ def curvature_factor_loss(
     ``sums_j = c_t(j) + a tr(Y_j Y_j^T) - |Y_j^T U|^2`` at the best intercepts and a, divided by
     its value at U = 0 (0 when the sums are explained without U), its gradient (D, r), and that a.
     """
-    squares_of, gradient_of = factor_squares(steps, form)
+    squares_at = factor_squares(steps, form)
     counts = np.bincount(iteration).astype(np.float64)
 
     def centred(values: Array) -> Array:  # less the mean over the rows of the same iteration
@@ -117,10 +119,11 @@ def curvature_factor_loss(
     base = float(baseline @ baseline)
 
     def loss(u: Array) -> tuple[float, Array, float]:
-        error, slope = residuals(sums + squares_of(u))
+        squares, gradient_of = squares_at(u)
+        error, slope = residuals(sums + squares)
         if not base > 0.0:
             return 0.0, np.zeros_like(u), slope
-        return float(error @ error) / base, gradient_of(error, u) / base, slope
+        return float(error @ error) / base, gradient_of(error) / base, slope
 
     return loss
 
