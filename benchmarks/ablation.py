@@ -32,6 +32,11 @@ each run is built by :class:`groupps.experiments.runner.RunSpec`, so its numbers
   together (the ``progress`` profile, also with K = 2) and all three, PePPEr's default and
   ``progress``, and the CMA-ES family with and without mirrored sampling (``docs/valley.md``).
 
+``GrouPS default`` in ``latent-dim-default``, ``flat-factors`` and ``progress`` is the default
+they measured, the ``moment`` profile today (the default before the curvature fitted as factors):
+the arm of ``flat-factors`` at 0.3 gated from the start with the share earned only is today's
+default.
+
 Writes one row per run to ``benchmarks/results/ablation-<study>.csv``, the summary table (mean ±
 std over seeds, Welch's p against the study's first method: GrouPS's classic profile, ``es`` for
 ``progress``, the default for ``latent-dim-default`` and ``flat-factors``) to
@@ -149,18 +154,18 @@ STUDIES: dict[str, tuple[Method, ...]] = {
         CMAES,
     ),
     "latent-dim-default": (
-        ("GrouPS default, K = 6", "groups", "default", {}),
-        *((f"GrouPS default, K = {k}", "groups", "default", {"latent_dim": k}) for k in (1, 2, 12)),
+        ("GrouPS default, K = 6", "groups", "moment", {}),
+        *((f"GrouPS default, K = {k}", "groups", "moment", {"latent_dim": k}) for k in (1, 2, 12)),
         ("CMA-ES + mirrored sampling", "cmaes", "mirrored", {}),
         ("VkD-CMA-ES + mirrored sampling", "vkdcma", "mirrored", {}),
     ),
     "flat-factors": (
-        ("GrouPS default", "groups", "default", {}),
+        ("GrouPS default", "groups", "moment", {}),
         *(
             (
                 f"GrouPS default, flat directions from factors at {share}",
                 "groups",
-                "default",
+                "moment",
                 FACTORS | {"flat_share": share},
             )
             for share in (0.1, 0.2, 0.3)
@@ -169,7 +174,7 @@ STUDIES: dict[str, tuple[Method, ...]] = {
             (
                 f"GrouPS default, flat directions from factors at {share} gated from the start",
                 "groups",
-                "default",
+                "moment",
                 FACTORS | {"flat_share": share, "flat_gate": "path-from-start"},
             )
             for share in (0.3, 0.2)
@@ -179,7 +184,7 @@ STUDIES: dict[str, tuple[Method, ...]] = {
                 f"GrouPS default, flat directions from factors at {share} gated from the start, "
                 "the share earned only",
                 "groups",
-                "default",
+                "moment",
                 FACTORS | {"flat_share": share, "flat_gate": "path-from-start", "flat_evidence": "earned"},
             )
             for share in (0.3, 0.5, 0.7)
@@ -237,7 +242,7 @@ STUDIES: dict[str, tuple[Method, ...]] = {
             "curvature",
             {"path_rate": 0.03, "flat_share": 0.1, "flat_gate": "path"},
         ),
-        ("GrouPS default (the row above, by name)", "groups", "default", {}),
+        ("GrouPS default (the row above, by name)", "groups", "moment", {}),
         (
             "GrouPS curvature, path rate 0.03 + the pairs' flat directions + TPA",
             "groups",

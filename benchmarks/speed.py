@@ -12,8 +12,8 @@ b. the update's time and peak memory (tracemalloc) as D, T and the number of rol
    twice (the other sizes at the paper's values; groups of 4 action dimensions);
 c. the wall time of ``groupps reproduce fig4`` at its default size on 2 workers (kept from the
    last run with ``--skip-fig4``);
-d. a whole ``tell`` of GrouPS's ``classic``, ``adaptive``, ``memory``, ``unmirrored``, ``default``
-   and ``factors`` profiles on the bimanual task (the paper's size, 30 rollouts), after 20 updates,
+d. a whole ``tell`` of GrouPS's ``classic``, ``adaptive``, ``memory``, ``unmirrored``, ``moment``
+   and ``default`` profiles on the bimanual task (the paper's size, 30 rollouts), after 20 updates,
    so that the memory is full, against pycma's ``tell`` in the same run, and the bytes the memory
    holds.
 
@@ -204,7 +204,7 @@ def profile_tells(repeat: int) -> dict[str, object]:
     """Part d: one whole GrouPS tell per profile against pycma's tell, timed in turn."""
     task = BimanualReaching()
     tells, setups, optimizers = [], [], {}
-    for name in ("classic", "adaptive", "memory", "unmirrored", "default", "factors"):
+    for name in ("classic", "adaptive", "memory", "unmirrored", "moment", "default"):
         opt = GrouPS(task.features, task.groupings["four"], profile(name), seed=0)
         for _ in range(20):
             k = opt.ask()

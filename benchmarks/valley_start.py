@@ -5,12 +5,12 @@ demand):
 
 GrouPS's ``progress`` profile starts at ``initial_variance`` v times the task's exploration scale
 for the noise and as much again in the latent part (2 v in all per entry); the default and the
-``factors`` profile at their own start (v = 1), ``factors`` also at v = 0.5 and 0.25; mirrored
-CMA-ES at its default 0.35. For each v and condition of ``valley-36`` it records, over 10 seeds,
-the worst ratio of the noise-free mean's error to its start after the 10th update, the last update
-at which that ratio is at or above 1 (the mean is below its start from the next on), and the ratio
-at the last iteration. Rows go to ``benchmarks/results/valley-start.csv`` and a table to
-``valley-start.md``.
+``moment`` profile (the default before the curvature fitted as factors) at their own start
+(v = 1), the default also at v = 0.5 and 0.25; mirrored CMA-ES at its default 0.35. For each v
+and condition of ``valley-36`` it records, over 10 seeds, the worst ratio of the noise-free mean's
+error to its start after the 10th update, the last update at which that ratio is at or above 1
+(the mean is below its start from the next on), and the ratio at the last iteration. Rows go to
+``benchmarks/results/valley-start.csv`` and a table to ``valley-start.md``.
 """
 
 from __future__ import annotations
@@ -28,10 +28,9 @@ from groupps.tasks import make_task
 RESULTS = Path(__file__).parent / "results"
 VARIANCES = (1.0, 0.5, 0.25, 0.175)
 CONDITIONS = (30.0, 100.0)
-AT_THEIR_START = (("groups", "default", 1.0), ("groups", "factors", 1.0))
-FACTORS_NARROWER = (("groups", "factors", 0.5), ("groups", "factors", 0.25))
-"""The ``factors`` profile started narrower: does its start alone keep its mean above the start's
-error?"""
+AT_THEIR_START = (("groups", "moment", 1.0), ("groups", "default", 1.0))
+DEFAULT_NARROWER = (("groups", "default", 0.5), ("groups", "default", 0.25))
+"""The default started narrower: does its start alone keep its mean above the start's error?"""
 PEER = ("cmaes", "mirrored", 0.35)
 """Mirrored CMA-ES at its default start (sigma0^2 = 0.35 times the exploration scale)."""
 
@@ -88,7 +87,7 @@ def main() -> None:
     parser = sweep_parser(__doc__.splitlines()[0])
     parser.add_argument("--tables", action="store_true", help="write the table from the CSV file only")
     args = parser.parse_args()
-    arms = [("groups", "progress", v) for v in VARIANCES] + [*AT_THEIR_START, *FACTORS_NARROWER, PEER]
+    arms = [("groups", "progress", v) for v in VARIANCES] + [*AT_THEIR_START, *DEFAULT_NARROWER, PEER]
     path = RESULTS / "valley-start.csv"
     if args.tables:
         with open(path, newline="") as f:

@@ -240,10 +240,10 @@ def test_the_profile_help_is_built_from_the_registrys_declared_names_which_are_t
     text = profile_help()
     assert (
         "paper for all but ars (also: groups classic, rotation, adaptive, es, unmirrored, memory, "
-        "progress, curvature and factors;" in text
+        "progress, curvature and moment;" in text
     )
     assert (
-        "pepper classic, adaptive, es, unmirrored, memory, progress, curvature and factors; "
+        "pepper classic, adaptive, es, unmirrored, memory, progress, curvature and moment; "
         "cmaes, sepcma and vkdcma mirrored; ars all)" in text
     )
 

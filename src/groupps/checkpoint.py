@@ -52,6 +52,9 @@ EARLIER_SETTINGS: dict[str, dict[str, Any]] = {
         "path_share": "fixed",
         "flat_share": 0.0,
         "flat_gate": "none",
+        # added later; files without them ran with the moment estimate, its share kept
+        "flat_estimate": "moment",
+        "flat_evidence": "kept",
     },
     "GrouPSConfig": {"relative_priors": False},  # added in groupps 0.4
 }

@@ -85,3 +85,27 @@ def anisotropy_under_random_selection(method, seed, **settings):
         opt.tell(k, rng.random(len(k)) + 1)
     values = np.linalg.eigvalsh(opt.w @ opt.w.T + np.diag(1 / opt.tau[opt.grouping.group_of]))
     return values[-1] / np.median(values)
+
+
+def scaled_quadratic_run(scale, iterations=12, **settings):
+    """GrouPS on a quadratic task whose controllers are in units ``scale`` times smaller (the
+    optimum and the start variance scaled to match), ``settings`` replacing the default's; the
+    means after each update (iterations, 6, 4), in the task's own units."""
+    rng = np.random.default_rng(5)
+    optimum = rng.standard_normal((6, 4))
+    phi = np.linalg.qr(rng.standard_normal((10, 4)))[0] * np.sqrt(10)
+    opt = GrouPS(
+        phi,
+        [[0, 1, 2], [3, 4, 5]],
+        latent_dim=2,
+        seed=3,
+        tol=None,
+        initial_variance=0.5 * scale**2,
+        **settings,
+    )
+    means = []
+    for _ in range(iterations):
+        k = opt.ask()
+        opt.tell(k, np.exp(-np.sum((k / scale - optimum) ** 2, axis=(1, 2)) / 10))
+        means.append(opt.mean / scale)
+    return np.array(means)

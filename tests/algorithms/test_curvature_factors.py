@@ -15,7 +15,7 @@ from groupps.algorithms.curvature_factors import (
 )
 from groupps.algorithms.groups import GrouPSConfig
 from groupps.algorithms.groups import profile as groups_profile
-from groupps.algorithms.latent_search import FLAT_FACTORS
+from groupps.algorithms.latent_search import FLAT_MOMENT
 from groupps.tasks import make_task
 from groupps.tasks.synergy import subspace_angles_deg
 
@@ -135,7 +135,7 @@ def test_the_pairs_are_read_in_the_features_metric_at_any_scale():
 
 
 def run_on_valley(iterations, **settings):
-    return problems.run_on_valley("default", iterations, flat_estimate="factors", **settings)
+    return problems.run_on_valley("default", iterations, **settings)
 
 
 def test_on_the_valley_the_factors_find_the_synergies_and_w_follows():
@@ -166,19 +166,25 @@ def test_an_unknown_flat_estimate_is_refused():
         GrouPSConfig(flat_estimate="eigen")
 
 
-def test_the_factors_profiles_are_the_default_with_the_factors_flat_directions():
+def test_the_default_reads_the_factors_and_the_moment_profiles_the_moment_estimate():
     from groupps.algorithms import groups, pepper
 
     for module in (groups, pepper):
-        assert module.PROFILES["factors"] == module.PROFILES["default"].replace(**FLAT_FACTORS)
+        default = module.PROFILES["default"]
+        assert (default.flat_estimate, default.flat_gate, default.flat_evidence) == (
+            "factors",
+            "path-from-start",
+            "earned",
+        )
+        assert module.PROFILES["moment"] == default.replace(**FLAT_MOMENT)
 
 
 def idle_share_of_memory(flat_gate, iterations=20):
     """synergy-30 (six idle joints the return ignores, a null space the factors find flat at
-    once) with the factors at the ``factors`` profile's share: the memory's share of spread over
-    the idle joints after ``iterations``."""
+    once) with the default's factors and share: the memory's share of spread over the idle joints
+    after ``iterations``."""
     task = make_task("synergy-30")
-    config = groups_profile("factors").replace(flat_gate=flat_gate)
+    config = groups_profile("default").replace(flat_gate=flat_gate)
     opt = GrouPS(
         task.features, task.groupings["true"], config.scaled_exploration(task.exploration_scale), seed=0
     )
@@ -193,7 +199,8 @@ def idle_share_of_memory(flat_gate, iterations=20):
 def test_the_gate_from_the_start_keeps_the_flat_share_off_a_null_space():
     """Gated only from iteration 1 / path_rate (33), the factors' flat share widens the six idle
     joints within 20 iterations to 71% of the memory's spread (as without a gate); gated from the
-    start, to 29%, near their 20% of the joints."""
+    start (the default), to 25%, near their 20% of the joints (with the share kept whole until the
+    evidence builds up, 52%)."""
     late, early = idle_share_of_memory("path"), idle_share_of_memory("path-from-start")
     assert late > 0.6
     assert early < 0.4
@@ -202,7 +209,7 @@ def test_the_gate_from_the_start_keeps_the_flat_share_off_a_null_space():
 def test_with_state_features_the_factors_read_the_mean_metric_of_the_rollouts():
     """State features that every rollout shares are the time features: the same three updates."""
     task = make_task("valley-36")
-    config = groups_profile("factors").scaled_exploration(task.exploration_scale)
+    config = groups_profile("default").scaled_exploration(task.exploration_scale)
     with_states, with_time = (GrouPS(task.features, task.groupings["true"], config, seed=2) for _ in range(2))
     for _ in range(3):
         k = with_states.ask()
@@ -215,24 +222,16 @@ def test_with_state_features_the_factors_read_the_mean_metric_of_the_rollouts():
     np.testing.assert_allclose(with_states.mean, with_time.mean, atol=1e-10)
 
 
-@pytest.mark.parametrize(("method", "at_most"), [("GrouPS", 10.0), ("PePPEr", 100.0)])
-def test_under_uninformative_returns_the_factors_share_must_be_earned(method, at_most):
-    """Returns that ignore the controllers (D = 60, 40 updates): the factors fitted to the first
-    iterations' 15 to 45 pairs, fewer sums than U's 360 numbers, find flat directions in the noise,
-    and the path, made of the same iterations' shifts, lies along them (a concentration of 5 to 6,
-    the gate open). With the share kept until the evidence builds up, GrouPS's exploration ends with
-    its largest eigenvalue 21 times its median on seed 0; earned only by the evidence, at most
-    ``at_most``, the default's bound (with the moment estimate 4.6 to 7.8)."""
-    kept = problems.anisotropy_under_random_selection(method, 0, **FLAT_FACTORS)
-    earned = [
-        problems.anisotropy_under_random_selection(method, seed, **FLAT_FACTORS, flat_evidence="earned")
-        for seed in range(2)
-    ]
-    if method == "GrouPS":
-        assert kept > 15.0
-    assert max(earned) < at_most, earned
-
-
 def test_an_unknown_flat_evidence_is_refused():
     with pytest.raises(ValueError, match="flat_evidence"):
         GrouPSConfig(flat_evidence="assumed")
+
+
+@pytest.mark.parametrize("flat_evidence", ["kept", "earned"])
+def test_the_factors_search_is_the_same_in_any_units_of_the_controllers(flat_evidence):
+    """The fit runs in units of the constant curvature the sums show without U: with controllers
+    in units 30 times smaller (the optimum and the start scaled to match) the means are the same
+    after every update, as with the moment estimate (`test_groups`)."""
+    settings = {"flat_evidence": flat_evidence}
+    unit = problems.scaled_quadratic_run(1.0, **settings)
+    np.testing.assert_allclose(problems.scaled_quadratic_run(0.03, **settings), unit, rtol=1e-6, atol=1e-8)

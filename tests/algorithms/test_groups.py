@@ -7,6 +7,8 @@ from groupps.algorithms.activity import effective_latent_dim
 from groupps.algorithms.groups import profile
 from groupps.tasks import make_task
 
+from . import problems
+
 
 @pytest.fixture(scope="module")
 def task():
@@ -160,29 +162,16 @@ def test_registry(task):
         make_optimizer("groups", task.features, task.groupings["one"], profile="speedy")
 
 
-def _scaled_run(scale, relative_priors, iterations=12):
-    """GrouPS on a quadratic task whose controllers are in units ``scale`` times smaller (the
-    optimum and the start variance scaled to match); the means, in the task's own units."""
-    rng = np.random.default_rng(5)
-    optimum = rng.standard_normal((6, 4))
-    phi = np.linalg.qr(rng.standard_normal((10, 4)))[0] * np.sqrt(10)
-    opt = GrouPS(
-        phi, [[0, 1, 2], [3, 4, 5]], latent_dim=2, seed=3, tol=None,
-        initial_variance=0.5 * scale**2, relative_priors=relative_priors,
-    )  # fmt: skip
-    means = []
-    for _ in range(iterations):
-        k = opt.ask()
-        opt.tell(k, np.exp(-np.sum((k / scale - optimum) ** 2, axis=(1, 2)) / 10))
-        means.append(opt.mean / scale)
-    return np.array(means)
-
-
 def test_relative_priors_make_the_search_the_same_in_any_units_of_the_controllers():
-    unit = _scaled_run(1.0, relative_priors=True)
-    np.testing.assert_allclose(_scaled_run(0.03, relative_priors=True), unit, rtol=1e-6, atol=1e-8)
+    unit = problems.scaled_quadratic_run(1.0, relative_priors=True)
+    np.testing.assert_allclose(
+        problems.scaled_quadratic_run(0.03, relative_priors=True), unit, rtol=1e-6, atol=1e-8
+    )
     # the paper's priors, in the bimanual task's units, pull a small task's noise towards variance 1
-    assert not np.allclose(_scaled_run(0.03, relative_priors=False), _scaled_run(1.0, relative_priors=False))
+    assert not np.allclose(
+        problems.scaled_quadratic_run(0.03, relative_priors=False),
+        problems.scaled_quadratic_run(1.0, relative_priors=False),
+    )
 
 
 def test_relative_priors_keep_the_noise_at_the_start_scale_on_a_small_task():

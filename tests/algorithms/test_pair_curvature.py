@@ -138,8 +138,9 @@ def test_shapes_that_do_not_match_the_steps_are_named():
 
 
 def run_on_valley(iterations, flat_share=0.3):
-    """The flat share alone, on the ``es`` profile (no evolution path and no gate)."""
-    return problems.run_on_valley("es", iterations, flat_share=flat_share)
+    """The flat share alone, read by the moment estimate, on the ``es`` profile (no evolution path
+    and no gate)."""
+    return problems.run_on_valley("es", iterations, flat_share=flat_share, flat_estimate="moment")
 
 
 def test_on_the_valley_the_pairs_find_the_synergies_and_the_flat_moment_enters_the_memory():
@@ -218,12 +219,12 @@ def test_a_concentration_of_moments_that_do_not_fit_is_refused():
 
 
 def blind_to_half_the_joints(flat_gate, iterations, seed=0):
-    """GrouPS (the default) on a cost that ignores joints 4 to 7 of 8: a null space as flat as a
+    """GrouPS (the ``moment`` profile) on a cost that ignores joints 4 to 7 of 8: a null space as flat as a
     valley's floor, along which the search does not move. Returns the optimiser and, per
     iteration, the path's concentration in the flat directions (None before there are any) and
     the mean after the update."""
     target = np.random.default_rng(3).standard_normal((4, problems.PHI.shape[1]))
-    config = profile("default").replace(flat_gate=flat_gate, initial_variance=0.1)
+    config = profile("moment").replace(flat_gate=flat_gate, initial_variance=0.1)
     opt = GrouPS(problems.PHI, [[0, 1, 2, 3], [4, 5, 6, 7]], config, seed=seed)
     metric = problems.PHI.T @ problems.PHI
     concentrations, means = [], []
@@ -245,7 +246,7 @@ def test_the_path_gate_closes_on_a_null_space_and_stays_open_on_the_valley():
     opt, concentrations, _ = blind_to_half_the_joints("path", 80)
     assert np.trace(opt._curvature.flat_moment()[4:, 4:]) > 0.9
     assert np.median(concentrations[33:]) < PATH_GATE[0]
-    task, valley = problems.run_on_valley("default", 0)
+    task, valley = problems.run_on_valley("moment", 0)
     metric = task.features.T @ task.features
     for iteration in range(60):
         k = valley.ask()

@@ -110,8 +110,10 @@ def test_step_size_checkpoint_resumes_exactly(tmp_path, step_size):
         (PePPEr, "unmirrored", "one", -9.349771774743447, 82.05623865035732),
         (GrouPS, "es", "four", 0.2388570761032236, 124.8566667964611),
         (PePPEr, "es", "one", 1.7316127392833147, 112.77525068268548),
+        (GrouPS, "moment", "four", 0.37674533604491867, 123.81080396130541),
+        (PePPEr, "moment", "one", 0.17385678737343646, 111.13140509293504),
         (GrouPS, "default", "four", 0.37674533604491867, 123.81080396130541),
-        (PePPEr, "default", "one", 0.17385678737343646, 111.13140509293504),
+        (PePPEr, "default", "one", 1.8456340031001863, 109.88960771091723),
     ],
 )
 def test_the_paper_classic_and_unmirrored_profiles_give_the_numbers_they_gave_before(
@@ -120,8 +122,10 @@ def test_the_paper_classic_and_unmirrored_profiles_give_the_numbers_they_gave_be
     """Five updates on the Fig. 4 task, seed 7: the values the code gave before rank weights and step sizes
     existed (GrouPS's computed with the commit before them, cf5e2d6; PePPEr's with 0.3.0, when
     ``classic`` was ``default``), ``unmirrored``'s when it was the default (1a6effd), ``es``'s when
-    mirrored sampling joined the default (fc84bc3) and the default's when the levers of progress joined
-    it (0.5.0), to the last bit on the machine that computed them. Other CPUs change the last bits
+    mirrored sampling joined the default (fc84bc3), ``moment``'s when it was the default with the
+    levers of progress (0.5.0) and the default's when the curvature fitted as factors joined it (in
+    five updates GrouPS's factors have earned no share yet, so it is ``moment``'s), to the last bit
+    on the machine that computed them. Other CPUs change the last bits
     (OpenBLAS picks its kernels by instruction set, numba compiles the VB kernels for the host: 4e-11
     relative after five updates on an AMD EPYC without AVX-512), so they are compared at 1e-9, far below
     what any change of the algorithm moves.
@@ -166,8 +170,10 @@ def test_the_default_is_classic_with_every_lever_and_relative_priors_and_memory_
         path_weight=0.2,
         path_rate=0.03,
         path_share="curvature",
-        flat_share=0.1,
-        flat_gate="path",
+        flat_share=0.3,
+        flat_estimate="factors",
+        flat_gate="path-from-start",
+        flat_evidence="earned",
     )
     assert profile("unmirrored") == es.replace(mirrored=False)
     assert memory == es.replace(memory_shrinkage=False, mirrored=False)

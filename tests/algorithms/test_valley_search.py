@@ -9,7 +9,7 @@ from groupps.algorithms import make_optimizer
 from groupps.algorithms.groups import profile as groups_profile
 from groupps.tasks import make_task
 
-BUILT_ON_THE_DEFAULT = ("default", "es", "unmirrored", "memory", "progress", "curvature", "factors")
+BUILT_ON_THE_DEFAULT = ("default", "es", "unmirrored", "memory", "progress", "curvature", "moment")
 
 
 def mean_errors(profile, condition, seed, updates=30):
@@ -36,7 +36,11 @@ def test_the_mean_never_runs_away_from_its_start_on_the_valley(profile, conditio
 
 
 def test_the_default_is_the_setting_the_valley_study_measured():
-    """``docs/valley.md`` measured the default as ``curvature`` with these three settings."""
+    """``docs/valley.md`` measured the default as ``curvature`` with these five settings."""
     assert groups_profile("default") == groups_profile("curvature").replace(
-        path_rate=0.03, flat_share=0.1, flat_gate="path"
+        path_rate=0.03,
+        flat_share=0.3,
+        flat_estimate="factors",
+        flat_gate="path-from-start",
+        flat_evidence="earned",
     )

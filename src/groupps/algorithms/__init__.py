@@ -84,7 +84,7 @@ def _cma(variant: str) -> AlgorithmEntry:
 
 
 # latent_search.search_profiles
-_LATENT_SEARCH = ("adaptive", "es", "unmirrored", "memory", "progress", "curvature", "factors")
+_LATENT_SEARCH = ("adaptive", "es", "unmirrored", "memory", "progress", "curvature", "moment")
 
 ALGORITHMS: dict[str, AlgorithmEntry] = {
     "groups": AlgorithmEntry(

@@ -16,7 +16,9 @@ sensing: a phase transition, not a slow average), and the flat moment lies along
 ``L L^T = C``) by least squares, with an intercept ``c_t = 2 f(M_t)`` for every iteration and a
 shared a, both profiled out, over U by L-BFGS. `FactorCurvature` keeps the pairs of the last
 `WINDOW` iterations, refits from its last U every iteration (from a fixed random start the first
-time, so that a resumed search repeats itself exactly), and offers the flat moment
+time, so that a resumed search repeats itself exactly), in units of the constant curvature the
+sums show without U (so that the search is the same in any units of the controllers), and offers
+the flat moment
 along span(U) with the share the next iteration's pairs earn it, as `PairCurvature` does.
 """
 
@@ -44,12 +46,16 @@ MAX_ITERATIONS = 30
 down; before that the fit has fewer sums than numbers and each refit is a guess. (At 100 the
 first seed of `valley-72` and `valley-144` ends within 0.01 of its value at 30, in a fifth more
 time.)"""
+NEGLIGIBLE = 1e-3
+"""U's largest squared singular value below this fraction of a: the factors flatten no direction,
+and `FactorCurvature.flat_moment` offers none (probe: the search on a bowl is then the same in
+any units of the controllers to 4e-15, against 0.09 without it)."""
 TOLERANCE = 1e-10
 """L-BFGS stops when an iteration lowers the loss (1 at U = 0) by less than this, or the gradient
 is this small."""
 START_SCALE = 0.3
-"""The first fit starts from U with N(0, START_SCALE^2 / D) entries (in the units of the sums,
-where the constant curvature a is of order one)."""
+"""The first fit starts from U with N(0, START_SCALE^2 / D) entries, in the units in which the fit
+runs: those of the constant curvature that the sums show without U (a of order one)."""
 
 
 def factor_squares(steps: Array, form: str) -> Callable[[Array], tuple[Array, Callable[[Array], Array]]]:
@@ -213,12 +219,21 @@ class FactorCurvature:
         self.steps = np.concatenate([self.steps[kept], in_metric / np.sqrt(scale)])
         self.sums = np.concatenate([self.sums[kept], pair_sums / scale])
         self.iteration = np.concatenate([self.iteration[kept], np.full(pair_sums.shape[0], self.count)])
-        start = self.u
-        if start is None:
+        labels = np.unique(self.iteration, return_inverse=True)[1]
+        unit = abs(
+            curvature_factor_loss(self.steps, self.sums, labels)(np.zeros((self.steps.shape[1], 1)))[2]
+        )
+        if not (np.isfinite(unit) and unit > 0.0):
+            return
+        # Fitted in units of the constant curvature the sums show without U, so that the fit, its
+        # start and its tolerances are the same in any units of the controllers.
+        if self.u is None:
             d = self.steps.shape[1]
             start = np.random.default_rng(0).standard_normal((d, self.rank)) * START_SCALE / np.sqrt(d)
-        labels = np.unique(self.iteration, return_inverse=True)[1]
-        self.u, self.constant, _ = fit_curvature_factors(self.steps, self.sums, labels, start)
+        else:
+            start = self.u / np.sqrt(unit)
+        u, constant, _ = fit_curvature_factors(self.steps, self.sums / unit, labels, start)
+        self.u, self.constant = u * np.sqrt(unit), constant * unit
 
     def flat_moment(self) -> Array | None:
         """(D, D) positive semi-definite, trace 1: ``sum_i g_i v_i v_i^T / sum_i g_i`` over the
@@ -228,6 +243,10 @@ class FactorCurvature:
         (`flat_moment_along`, as `PairCurvature.flat_moment` with the estimate ``a I - U U^T``).
         None before a fit, or when the mean is not positive or U is zero."""
         if self.u is None:
+            return None
+        # Where no direction is flatter (a bowl) U = 0 is the fit's optimum and the U it stops at
+        # is set by rounding; its directions carry nothing.
+        if np.linalg.norm(self.u, 2) ** 2 < NEGLIGIBLE * abs(self.constant):
             return None
         basis, triangle = np.linalg.qr(self.u)
         squares, rotation = np.linalg.eigh(triangle @ triangle.T)

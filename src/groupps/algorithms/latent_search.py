@@ -118,8 +118,8 @@ class LatentSearchConfig(Config):
         ``state_fit="actions"``, the evidence is not updated
     flat_share
         with a memory, the share in [0, 1) of an iteration's remembered moment that comes from the
-        directions the mirrored pairs measure the cost to curve least along
-        (`groupps.algorithms.pair_curvature`; the moment at the steps' trace), so that the
+        directions the mirrored pairs measure the cost to curve least along (read as
+        ``flat_estimate`` says; the moment at the steps' trace), so that the
         exploration widens along a valley before the search has moved along it; it adds to
         ``path_weight`` (their sum below 1) and is earned as the path's is under
         ``path_share="curvature"``: by how much less the next iteration's pairs curve over the
@@ -147,10 +147,11 @@ class LatentSearchConfig(Config):
     flat_evidence
         how the flat share is earned: ``"kept"``, as the path's share is (``path_share``): whole
         until the next iterations' pairs have built up evidence, then as far as they earn it; or
-        ``"earned"``, only as far as they earn it, nothing at first. Under returns that carry no
-        information the factors (``flat_estimate="factors"``), fitted to the first iterations'
-        few pairs, find flat directions in the noise that the path, made of the same shifts, lies
-        along: kept, their share makes the exploration anisotropic (``docs/valley.md``)
+        ``"earned"`` (the default), only as far as they earn it, nothing at first. Under returns
+        that carry no information the factors (``flat_estimate="factors"``), fitted to the first
+        iterations' few pairs, find flat directions in the noise that the path, made of the same
+        shifts, lies along; kept, their share loses on the synergy family, where the return
+        ignores some joints (``docs/valley.md``)
     state_fit
         with state features (``features`` given to `tell`):
         ``"controllers"`` fits the kept controllers in the mean metric of the features they saw
@@ -179,10 +180,10 @@ class LatentSearchConfig(Config):
     path_weight: float = 0.2
     path_rate: float = 0.03
     path_share: str = "curvature"
-    flat_share: float = 0.1
-    flat_estimate: str = "moment"
-    flat_gate: str = "path"
-    flat_evidence: str = "kept"
+    flat_share: float = 0.3
+    flat_estimate: str = "factors"
+    flat_gate: str = "path-from-start"
+    flat_evidence: str = "earned"
     state_fit: str = "controllers"
 
     def __post_init__(self) -> None:
@@ -260,19 +261,23 @@ CURVATURE: dict[str, Any] = {**PROGRESS, "path_share": "curvature"}
 (``path_share="curvature"``, `groupps.algorithms.progress_path`): the path takes its weight along a
 valley and none on a bowl that curves alike in every direction, where a fixed share costs (the
 ``curvature`` profiles of GrouPS and PePPEr). The default adds to it a slower path
-(``path_rate=0.03``) and a tenth of the memory from the directions the mirrored pairs measure
-flattest (``flat_share=0.1``, `groupps.algorithms.pair_curvature`), let through as far as the
-path runs along them (``flat_gate="path"``)."""
+(``path_rate=0.03``) and three tenths of the memory from the directions the mirrored pairs measure
+flattest, read from the curvature fitted as factors (``flat_estimate="factors"``,
+``flat_share=0.3``, `groupps.algorithms.curvature_factors`), let through as far as the path runs
+along them from the first iteration (``flat_gate="path-from-start"``) and as far as the next
+iterations' pairs earn it (``flat_evidence="earned"``)."""
 
 
-FLAT_FACTORS: dict[str, Any] = {
-    "flat_estimate": "factors",
-    "flat_share": 0.3,
-    "flat_gate": "path-from-start",
+FLAT_MOMENT: dict[str, Any] = {
+    "flat_estimate": "moment",
+    "flat_share": 0.1,
+    "flat_gate": "path",
+    "flat_evidence": "kept",
 }
-"""Added to the default, the flat directions read from the curvature fitted as factors, with three
-times the default's flat share and the path's gate from the first iteration (the ``factors``
-profiles of GrouPS and PePPEr; ``docs/valley.md``)."""
+"""The default's flat directions read instead from the moment estimate of the curvature, every
+entry from the sums' covariance with the pairs' spread, with a tenth of the memory, the path's
+gate from the path's memory on and the share kept until evidence builds up (the ``moment``
+profiles of GrouPS and PePPEr, the default before the factors; ``docs/valley.md``)."""
 
 
 LatentConfigT = TypeVar("LatentConfigT", bound="LatentSearchConfig")
@@ -292,8 +297,8 @@ def search_profiles(
     - ``default``: rank weights, step-size control, a memory of the exploration shrunk by its
       effective sample count, mirrored sampling, and the levers that let the latent space learn
       the direction of progress (M started at the kept mean; the evolution path and the flattest
-      directions of the mirrored pairs in the memory, each with the share the pairs' curvature
-      earns it);
+      directions of the mirrored pairs, read from the curvature fitted as factors, in the memory,
+      each with the share the pairs' curvature earns it);
     - ``classic``: the paper's search (returns as weights, no step-size control, no memory, no
       mirrors, `CLASSIC_EXPLORATION`) with this library's measured variance and priors (and
       ``classic``'s changes for the method);
@@ -305,8 +310,8 @@ def search_profiles(
     - ``progress``: ``es`` with M started at the kept mean and the evolution path (`PROGRESS`);
     - ``curvature``: ``progress`` with the path's share set by the curvature along it
       (`CURVATURE`); the default is ``curvature`` with a slower path and the flat directions;
-    - ``factors``: the default with the flat directions read from the curvature fitted as factors
-      (`FLAT_FACTORS`).
+    - ``moment``: the default with the flat directions read from the moment estimate of the
+      curvature instead of the factors (`FLAT_MOMENT`; the default before the factors).
     """
     classic_config = default.replace(**CLASSIC_EXPLORATION, **classic)
     es = default.replace(**NO_PROGRESS)
@@ -322,7 +327,7 @@ def search_profiles(
         "memory": unmirrored.replace(memory_shrinkage=False),
         "progress": es.replace(**PROGRESS),
         "curvature": es.replace(**CURVATURE),
-        "factors": default.replace(**FLAT_FACTORS),
+        "moment": default.replace(**FLAT_MOMENT),
     }
 
 
