@@ -39,7 +39,8 @@ default.
 
 Writes one row per run to ``benchmarks/results/ablation-<study>.csv``, the summary table (mean ±
 std over seeds, Welch's p against the study's first method: GrouPS's classic profile, ``es`` for
-``progress``, the default for ``latent-dim-default`` and ``flat-factors``) to
+``progress``, the default for ``latent-dim-default`` and ``evidence-t``, the ``moment`` profile for
+``flat-factors``) to
 ``ablation-<study>.md``, the final values alone, one column per task (the README's table), to
 ``ablation-<study>-final.md``, and on the tasks with known synergies how many seeds end with W
 within 20 degrees of them to ``ablation-<study>-angles.md``; ``--tables`` writes the tables from
@@ -191,6 +192,17 @@ STUDIES: dict[str, tuple[Method, ...]] = {
         ),
         ("CMA-ES + mirrored sampling", "cmaes", "mirrored", {}),
         ("sep-CMA-ES + mirrored sampling", "sepcma", "mirrored", {}),
+        ("VkD-CMA-ES + mirrored sampling", "vkdcma", "mirrored", {}),
+    ),
+    "evidence-t": (
+        ("GrouPS default", "groups", "default", {}),
+        (
+            "GrouPS default, the curvatures' ratio counted from t = 2",
+            "groups",
+            "default",
+            {"evidence_t": 2.0},
+        ),
+        ("CMA-ES + mirrored sampling", "cmaes", "mirrored", {}),
         ("VkD-CMA-ES + mirrored sampling", "vkdcma", "mirrored", {}),
     ),
     "progress": (

@@ -40,7 +40,9 @@ def quadratic_pair_sums(steps, h_path, h_rest):
 def test_the_pairs_give_the_two_curvatures_of_a_quadratic(h_path, h_rest):
     steps = RNG.standard_normal((12, D, P))
     path_moment = 7.0 * JOINTS @ JOINTS.T  # any multiple: the projector is its top eigenvalue's
-    normal, moment = pair_regression(quadratic_pair_sums(steps, h_path, h_rest), steps, METRIC, path_moment)
+    sums = quadratic_pair_sums(steps, h_path, h_rest)
+    normal, moment, pairs = pair_regression(sums, steps, METRIC, path_moment)
+    assert pairs == 12
     # f(y) + f(-y) = 2 f(0) + 2 y^T H y: the slopes are twice the curvatures, at the sums' scale
     slopes = np.linalg.solve(normal, moment)
     np.testing.assert_allclose(slopes[0] / slopes[1], h_path / h_rest, rtol=1e-9)
@@ -87,6 +89,70 @@ def test_a_share_earned_only_is_the_evidence_times_what_the_curvatures_earn():
         0.2 * e * (NO_SHARE_RATIO - 1) / (NO_SHARE_RATIO - FULL_SHARE_RATIO)
     )
     assert steeper.share(0.2, earned_only=True) == 0.0
+
+
+def test_the_t_of_the_curvature_elsewhere_is_that_of_the_pooled_least_squares():
+    """Three iterations of noisy pairs, forgotten at rate 0.2: `rest_t` against the weighted least
+    squares written out row by row (each iteration's sums and regressors centred and divided by
+    the sums' spread, weights (1 - c)^age, the residuals' sum of squares over the weighted pairs
+    less one per iteration and two)."""
+    evidence, rows, sums, weights, freedom = CurvatureEvidence(rate=0.2), [], [], [], 0.0
+    for age in (2, 1, 0):
+        steps = RNG.standard_normal((9, D, P))
+        pair_sums = quadratic_pair_sums(steps, 1.0, 3.0) + 40.0 * RNG.standard_normal(9)
+        evidence.observe(pair_regression(pair_sums, steps, METRIC, JOINTS @ JOINTS.T))
+        total = np.einsum("jdp,pq,jdq->j", steps, METRIC, steps)
+        along = np.einsum("jdp,pq,jeq,de->j", steps, METRIC, steps, JOINTS @ JOINTS.T)
+        design = np.column_stack([along, total - along])
+        centred = pair_sums - pair_sums.mean()
+        size = np.sqrt(np.mean(centred**2))
+        rows.append((design - design.mean(axis=0)) / size)
+        sums.append(centred / size)
+        weights.append(np.full(9, 0.8**age))
+        freedom += 0.8**age * 8
+    x, y, w = np.concatenate(rows), np.concatenate(sums), np.concatenate(weights)
+    h = np.linalg.lstsq(x * np.sqrt(w)[:, None], y * np.sqrt(w), rcond=None)[0]
+    variance = np.sum(w * (y - x @ h) ** 2) / (freedom - 2)
+    expected = h[1] / np.sqrt(variance * np.linalg.inv(x.T @ (w[:, None] * x))[1, 1])
+    assert evidence.rest_t == pytest.approx(expected, rel=1e-9)
+    assert CurvatureEvidence(rate=0.2).rest_t is None
+
+
+def test_a_ratio_of_noises_earns_nothing_from_a_t_threshold_on():
+    """Pair sums that are noise alone: the curvature elsewhere is not told from zero (|t| of order
+    one), so from ``min_t = 2`` no ratio counts, however it falls; on a valley t is large."""
+    noise_ts = []
+    for seed in range(20):
+        rng = np.random.default_rng(seed)
+        evidence = CurvatureEvidence(rate=0.1)
+        for _ in range(10):
+            steps = rng.standard_normal((15, D, P))
+            evidence.observe(pair_regression(rng.standard_normal(15), steps, METRIC, JOINTS @ JOINTS.T))
+        noise_ts.append(evidence.rest_t)
+        if evidence.rest_t < 2.0:
+            e = evidence.evidence
+            assert evidence.share(0.2, min_t=2.0) == pytest.approx(0.2 * (1 - e))
+            assert evidence.share(0.2, earned_only=True, min_t=2.0) == 0.0
+    assert max(abs(t) for t in noise_ts) < 4.0
+    assert sum(t < 2.0 for t in noise_ts) >= 18
+    valley = evidence_for(1.0, 30.0, 10)
+    assert valley.rest_t == np.inf  # an exact quadratic: no residuals
+    assert valley.share(0.2, min_t=2.0) == valley.share(0.2) == pytest.approx(0.2)
+
+
+def test_from_a_t_threshold_on_random_returns_no_longer_shape_the_exploration_on_seed_7():
+    """Returns that ignore the controllers (D = 60, 40 updates): on seed 7 the curvature over the
+    path's joints comes out negative in the noise, a ratio below 0.9 that earns the path its whole
+    share, and the exploration's largest eigenvalue ends 131 times its median (the memory alone:
+    28.5); counted from t = 2, 20.7 (seeds 0 to 7: at most 25.5, against 131)."""
+    assert problems.anisotropy_under_random_selection("GrouPS", 7) > 100.0
+    assert problems.anisotropy_under_random_selection("GrouPS", 7, evidence_t=2.0) < 30.0
+
+
+@pytest.mark.parametrize("value", [-1.0, float("nan"), float("inf"), "2"])
+def test_an_evidence_t_that_is_not_a_finite_number_at_least_0_is_refused(value):
+    with pytest.raises(ValueError, match="evidence_t"):
+        GrouPS(np.ones((4, 2)), [[0, 1]], evidence_t=value)
 
 
 def run_on_valley(condition, iterations=30):

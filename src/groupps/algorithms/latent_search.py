@@ -152,6 +152,12 @@ class LatentSearchConfig(Config):
         iterations' few pairs, find flat directions in the noise that the path, made of the same
         shifts, lies along; kept, their share loses on the synergy family, where the return
         ignores some joints (``docs/valley.md``)
+    evidence_t
+        the t statistic that the curvature elsewhere must reach in the mirrored pairs' regression
+        (`groupps.algorithms.progress_path.CurvatureEvidence.rest_t`) before the curvatures' ratio
+        earns the path's and the flat directions' shares; 0 (the default): wherever it is
+        positive. Under returns that carry no information both curvatures are noise, and a
+        negative curvature over the path's joints reads as flatter than flat (``docs/valley.md``)
     state_fit
         with state features (``features`` given to `tell`):
         ``"controllers"`` fits the kept controllers in the mean metric of the features they saw
@@ -184,6 +190,7 @@ class LatentSearchConfig(Config):
     flat_estimate: str = "factors"
     flat_gate: str = "path-from-start"
     flat_evidence: str = "earned"
+    evidence_t: float = 0.0
     state_fit: str = "controllers"
 
     def __post_init__(self) -> None:
@@ -203,6 +210,8 @@ class LatentSearchConfig(Config):
         check_choice("flat_gate", self.flat_gate, ("none", "path", "path-from-start"))
         check_choice("flat_estimate", self.flat_estimate, ("moment", "factors"))
         check_choice("flat_evidence", self.flat_evidence, ("kept", "earned"))
+        if not (isinstance(self.evidence_t, int | float) and 0 <= self.evidence_t < np.inf):
+            raise ValueError(f"evidence_t must be a finite number >= 0, got {self.evidence_t!r}")
         if not (isinstance(self.path_weight, int | float) and 0 <= self.path_weight < 1):
             raise ValueError(f"path_weight must be in [0, 1), got {self.path_weight!r}")
         if not (isinstance(self.flat_share, int | float) and 0 <= self.flat_share < 1 - self.path_weight):
@@ -472,7 +481,7 @@ class LatentSearch(Optimizer):
                 if self.config.path_share == "curvature":  # along the path that drew these rollouts
                     path_moment = self._path_moment(self._path.vector, k, data, index, weights, features)
                     self._path.curvature.observe(self._pair_regression(drawn_steps, r, data, path_moment))
-                    share = self._path.curvature.share(self.config.path_weight)
+                    share = self._path.curvature.share(self.config.path_weight, min_t=self.config.evidence_t)
                 self._path.advance(shift, mu_eff)
                 path_moment = self._path_moment(self._path.vector, k, data, index, weights, features)
                 stand_ins.append((path_moment, share))
@@ -535,7 +544,7 @@ class LatentSearch(Optimizer):
 
     def _pair_regression(
         self, steps: Array, r: Array, data: vb.GFAData, path_moment: Array
-    ) -> tuple[Array, Array] | None:
+    ) -> tuple[Array, Array, int] | None:
         """`pair_regression` of the `_mirrored_pairs` (None without them)."""
         pairs = self._mirrored_pairs(steps, r, data)
         return None if pairs is None else pair_regression(*pairs, path_moment)
@@ -572,7 +581,9 @@ class LatentSearch(Optimizer):
         if moment is None:
             return []
         earned_only = self.config.flat_evidence == "earned"
-        share = self._curvature.evidence.share(self.config.flat_share, earned_only=earned_only)
+        share = self._curvature.evidence.share(
+            self.config.flat_share, earned_only=earned_only, min_t=self.config.evidence_t
+        )
         gate_from = {"none": None, "path": round(1 / self.config.path_rate), "path-from-start": 0}
         start = gate_from[self.config.flat_gate]
         if start is not None and self.iteration >= start:

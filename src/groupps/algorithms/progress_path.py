@@ -31,7 +31,7 @@ Array = NDArray[np.float64]
 
 def pair_regression(
     pair_sums: Array, steps: Array, metric: Array, path_moment: Array
-) -> tuple[Array, Array] | None:
+) -> tuple[Array, Array, int] | None:
     """One iteration's evidence on the curvature of the cost over the path's joints and elsewhere,
     from mirrored pairs: the normal equations of the least squares
     ``pair_sums = 2 f(M) + h_path a_j + h_rest b_j``, with the pairs' intercept 2 f(M) removed.
@@ -50,11 +50,12 @@ def pair_regression(
 
     Returns
     -------
-    ``(X^T X, X^T y)``, (2, 2) and (2,), over the pairs' centred regressors ``a_j =
-    tr(Pi_hat y_j C y_j^T)`` (``Pi_hat = Pi / lambda_max(Pi)``, the path's joints as a soft
-    projector) and ``b_j = tr(y_j C y_j^T) - a_j`` and centred sums, each divided by the sums' spread
-    so that iterations at any scale weigh alike (the ratio of the two curvatures does not change);
-    None when there are fewer than four pairs, the sums are all equal or the path is still zero.
+    ``(X^T X, X^T y, J)``, (2, 2), (2,) and the number of pairs J, over the pairs' centred
+    regressors ``a_j = tr(Pi_hat y_j C y_j^T)`` (``Pi_hat = Pi / lambda_max(Pi)``, the path's joints
+    as a soft projector) and ``b_j = tr(y_j C y_j^T) - a_j`` and centred sums, each divided by the
+    sums' spread so that iterations at any scale weigh alike (the ratio of the two curvatures does
+    not change; ``y^T y = J``); None when there are fewer than four pairs, the sums are all equal or
+    the path is still zero.
     """
     scale = float(np.linalg.eigvalsh(path_moment)[-1]) if path_moment.size else 0.0
     if pair_sums.shape[0] < 4 or scale <= 0.0:
@@ -69,7 +70,7 @@ def pair_regression(
     if not size > 0.0:
         return None
     design, sums = design / size, sums / size
-    return design.T @ design, design.T @ sums
+    return design.T @ design, design.T @ sums, pair_sums.shape[0]
 
 
 FULL_SHARE_RATIO = 0.9
@@ -96,6 +97,10 @@ class CurvatureEvidence:
         c in (0, 1], the rate at which the regressions are forgotten
     normal, moment
         (2, 2) and (2,), the iterations' `pair_regression`, each forgotten by (1 - c) an iteration
+    pairs, freedom
+        the iterations' numbers of pairs J (with the sums at unit mean square, their ``y^T y``) and
+        of the degrees of freedom their centred sums leave, J - 1, forgotten alike; `rest_t` reads
+        the residuals' variance from them
     evidence
         in [0, 1), how much evidence there is: ``1 - (1 - EVIDENCE_RATE)^n`` after n iterations
         with pairs
@@ -104,15 +109,19 @@ class CurvatureEvidence:
     rate: float
     normal: Array = field(default_factory=lambda: np.zeros((2, 2)))
     moment: Array = field(default_factory=lambda: np.zeros(2))
+    pairs: float = 0.0
+    freedom: float = 0.0
     evidence: float = 0.0
 
-    def observe(self, regression: tuple[Array, Array] | None) -> None:
+    def observe(self, regression: tuple[Array, Array, int] | None) -> None:
         """Remember one iteration's `pair_regression` (None: nothing to remember)."""
         if regression is None:
             return
         decay = 1.0 - self.rate
         self.normal = decay * self.normal + regression[0]
         self.moment = decay * self.moment + regression[1]
+        self.pairs = decay * self.pairs + regression[2]
+        self.freedom = decay * self.freedom + regression[2] - 1
         self.evidence = (1.0 - EVIDENCE_RATE) * self.evidence + EVIDENCE_RATE
 
     @property
@@ -124,15 +133,36 @@ class CurvatureEvidence:
         h_path, h_rest = np.linalg.solve(self.normal, self.moment)
         return float(h_path / h_rest) if h_rest > 0.0 else None
 
-    def share(self, weight: float, *, earned_only: bool = False) -> float:
+    @property
+    def rest_t(self) -> float | None:
+        """The t statistic of h_rest, the curvature elsewhere, in the remembered least squares:
+        ``h_rest / sqrt(s^2 (X^T X)^-1_rest)``, s^2 the residuals' sum of squares over the degrees
+        of freedom (`freedom` less the two curvatures'); infinite where the sums are fitted exactly,
+        None while it cannot say. Under returns that carry no information it is of order one, and the
+        ratio of two noises says nothing."""
+        if np.linalg.det(self.normal) <= 1e-12 * np.trace(self.normal) ** 2 or self.freedom <= 2.0:
+            return None
+        inverse = np.linalg.inv(self.normal)
+        h = inverse @ self.moment
+        variance = max(self.pairs - float(h @ self.moment), 0.0) / (self.freedom - 2.0)
+        spread = np.sqrt(variance * inverse[1, 1])
+        if spread > 0.0:
+            return float(h[1] / spread)
+        return None if h[1] == 0.0 else float(np.copysign(np.inf, h[1]))  # sums fitted exactly
+
+    def share(self, weight: float, *, earned_only: bool = False, min_t: float = 0.0) -> float:
         """The share of the memory that ``weight`` earns: ``weight`` times ``(1 - e) + e g``, with
         e the `evidence` and g the share the curvatures earn, 1 at a `curvature_ratio` of
         `FULL_SHARE_RATIO` or less, 0 at `NO_SHARE_RATIO` or more (and while the ratio cannot be
         told), linear between. Until the evidence builds up the moment keeps its weight: early on
         the path's joints are still mostly noise, and on a valley the share it takes then is what
         lets W find the valley. ``earned_only``: ``weight`` times ``e g``, nothing before the
-        evidence builds up (for a moment fitted to the same few pairs it is judged on)."""
+        evidence builds up (for a moment fitted to the same few pairs it is judged on). ``min_t``:
+        the ratio counts only where the curvature elsewhere is told from noise, its `rest_t` at
+        least this (0: wherever it is positive)."""
         ratio = self.curvature_ratio
+        if ratio is not None and min_t > 0.0 and not (self.rest_t or 0.0) >= min_t:
+            ratio = None
         earned = 0.0 if ratio is None else (NO_SHARE_RATIO - ratio) / (NO_SHARE_RATIO - FULL_SHARE_RATIO)
         e = self.evidence
         g = float(np.clip(earned, 0.0, 1.0))
@@ -140,12 +170,23 @@ class CurvatureEvidence:
 
     def state(self) -> dict[str, Any]:
         """The regressions and the evidence, for a checkpoint."""
-        return {"normal": self.normal, "moment": self.moment, "evidence": self.evidence}
+        return {
+            "normal": self.normal,
+            "moment": self.moment,
+            "pairs": self.pairs,
+            "freedom": self.freedom,
+            "evidence": self.evidence,
+        }
 
     def restore(self, state: StateReader) -> None:
         """Read back what `state` wrote; ``ValueError`` naming what is damaged."""
         self.normal = state.array("normal", (2, 2))
         self.moment = state.array("moment", (2,))
+        # not in the checkpoints written before they were kept: the counts restart
+        for name in ("pairs", "freedom"):
+            setattr(self, name, state.number(name) if name in state.tree else 0.0)
+            if getattr(self, name) < 0.0:
+                raise state.error(name, "must not be negative")
         self.evidence = state.number("evidence")
         if not 0.0 <= self.evidence < 1.0:
             raise state.error("evidence", "must be in [0, 1)")
