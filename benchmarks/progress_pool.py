@@ -4,8 +4,10 @@ of a sweep over seeds."""
 from __future__ import annotations
 
 import argparse
+import csv
 from collections.abc import Callable, Sequence
 from multiprocessing import Pool
+from pathlib import Path
 from typing import Any
 
 
@@ -32,3 +34,26 @@ def sweep_parser(description: str) -> argparse.ArgumentParser:
     parser.add_argument("--iterations", type=int, default=100)
     parser.add_argument("--workers", type=int, default=2)
     return parser
+
+
+def measured_rows(
+    path: Path, tables_only: bool, measure: Callable[[], list[dict[str, object]]]
+) -> list[dict[str, object]]:
+    """A benchmark's rows: read from its CSV file ``path`` with ``--tables`` (``tables_only``), else
+    measured by ``measure`` and written there, one row per line."""
+    if tables_only:
+        with open(path, newline="") as f:
+            return list(csv.DictReader(f))
+    rows = measure()
+    path.parent.mkdir(exist_ok=True)
+    with open(path, "w", newline="") as f:
+        writer = csv.DictWriter(f, fieldnames=list(rows[0]))
+        writer.writeheader()
+        writer.writerows(rows)
+    return rows
+
+
+def report(text: str, path: Path) -> None:
+    """Write a benchmark's table to ``path`` and print it."""
+    path.write_text(text)
+    print(text)

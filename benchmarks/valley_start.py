@@ -15,11 +15,10 @@ error to its start after the 10th update, the last update at which that ratio is
 
 from __future__ import annotations
 
-import csv
 from pathlib import Path
 
 import numpy as np
-from progress_pool import run_jobs, sweep_parser
+from progress_pool import measured_rows, report, run_jobs, sweep_parser
 
 from groupps.algorithms import make_optimizer
 from groupps.experiments.backends import one_blas_thread
@@ -88,11 +87,8 @@ def main() -> None:
     parser.add_argument("--tables", action="store_true", help="write the table from the CSV file only")
     args = parser.parse_args()
     arms = [("groups", "progress", v) for v in VARIANCES] + [*AT_THEIR_START, *DEFAULT_NARROWER, PEER]
-    path = RESULTS / "valley-start.csv"
-    if args.tables:
-        with open(path, newline="") as f:
-            rows: list[dict[str, object]] = list(csv.DictReader(f))
-    else:
+
+    def measure() -> list[dict[str, object]]:
         jobs = [
             (method, profile, v, c, seed, args.iterations)
             for method, profile, v in arms
@@ -100,7 +96,7 @@ def main() -> None:
             for seed in range(args.seeds)
         ]
         ratios = run_jobs(error_ratios, jobs, args.workers, initializer=one_blas_thread)
-        rows = []
+        rows: list[dict[str, object]] = []
         for (method, profile, v, c, seed, _), r in zip(jobs, ratios, strict=True):
             e = np.array(r)
             rows.append({
@@ -108,14 +104,10 @@ def main() -> None:
                 "seed": seed, "worst_after_10": float(e[10:].max()),
                 "last_above_start": last_at_or_above_start(e), "final": float(e[-1]),
             })  # fmt: skip
-        RESULTS.mkdir(exist_ok=True)
-        with open(path, "w", newline="") as f:
-            writer = csv.DictWriter(f, fieldnames=list(rows[0]))
-            writer.writeheader()
-            writer.writerows(rows)
-    text = table(rows, arms, args.iterations)
-    (RESULTS / "valley-start.md").write_text(text)
-    print(text)
+        return rows
+
+    rows = measured_rows(RESULTS / "valley-start.csv", args.tables, measure)
+    report(table(rows, arms, args.iterations), RESULTS / "valley-start.md")
 
 
 if __name__ == "__main__":

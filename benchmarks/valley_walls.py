@@ -20,11 +20,10 @@ Rows go to ``benchmarks/results/valley-walls.csv`` and a table to ``valley-walls
 
 from __future__ import annotations
 
-import csv
 from pathlib import Path
 
 import numpy as np
-from progress_pool import run_jobs, sweep_parser
+from progress_pool import measured_rows, report, run_jobs, sweep_parser
 
 from groupps.algorithms import make_optimizer
 from groupps.experiments.backends import one_blas_thread
@@ -116,34 +115,19 @@ def main() -> None:
     parser.set_defaults(iterations=max(SHOWN))
     parser.add_argument("--tables", action="store_true", help="write the table from the CSV file only")
     args = parser.parse_args()
-    path = RESULTS / "valley-walls.csv"
-    if args.tables:
-        with open(path, newline="") as f:
-            rows: list[dict[str, object]] = list(csv.DictReader(f))
-    else:
+
+    def measure() -> list[dict[str, object]]:
         jobs = [(m, p, v, seed, args.iterations) for m, p, v in ARMS for seed in range(args.seeds)]
         traces = run_jobs(wall_trace, jobs, args.workers, initializer=one_blas_thread)
-
-        rows = [
-            {
-                "method": m,
-                "profile": p,
-                "initial_variance": v,
-                "seed": seed,
-                "update": u,
-                **dict(zip(COLUMNS, values, strict=True)),
-            }
+        return [
+            {"method": m, "profile": p, "initial_variance": v, "seed": seed, "update": u}
+            | dict(zip(COLUMNS, values, strict=True))
             for (m, p, v, seed, _), trace in zip(jobs, traces, strict=True)
             for u, values in enumerate(trace, 1)
         ]
-        RESULTS.mkdir(exist_ok=True)
-        with open(path, "w", newline="") as f:
-            writer = csv.DictWriter(f, fieldnames=list(rows[0]))
-            writer.writeheader()
-            writer.writerows(rows)
-    text = table(rows)
-    (RESULTS / "valley-walls.md").write_text(text)
-    print(text)
+
+    rows = measured_rows(RESULTS / "valley-walls.csv", args.tables, measure)
+    report(table(rows), RESULTS / "valley-walls.md")
 
 
 if __name__ == "__main__":

@@ -108,6 +108,7 @@ def test_the_valley_pages_ablation_tables_are_the_results_files():
         "ablation-flat-factors-valley-36-valley-72-final.md",
         "ablation-evidence-t-final.md",
         "valley-walls.md",
+        "uninformative-returns.md",
         "ablation-evidence-t-valley-36-valley-72-final.md",
         "ablation-evidence-t-synergy-60-synergy-120-final.md",
         "ablation-flat-factors-valley-144-final.md",

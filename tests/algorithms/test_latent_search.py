@@ -136,10 +136,11 @@ def test_under_random_selection_the_defaults_levers_of_progress_keep_the_explora
     share the mirrored pairs' curvature earns it. Returns that carry no information earn them
     little: on seeds 0 and 1 the largest eigenvalue over the median stays at 7.3 to 9.1 for GrouPS
     and 32 to 40 for PePPEr (the moment estimate 4.6 to 7.8 and 25 to 31), below the 9.7 to 14 and
-    43 to 64 of the memory's levers alone. Not on every seed: over seeds 0 to 7 the median is 20.7
-    (moment 10.5, the memory alone 26.5) and seed 7 reaches 131 (docs/valley.md). Without the pairs
-    to measure it, the path's share is never earned away (``unmirrored`` keeps the levers off for
-    that reason): the same runs unmirrored reach 107 to 151 and 161 to 318."""
+    43 to 64 of the memory's levers alone. Not on every seed: over 10 seeds the median is 20.7
+    (moment 11.9, the memory alone 26.5) and seed 7 reaches 131
+    (benchmarks/uninformative_returns.py). Without the pairs to measure it, the path's share is
+    never earned away (``unmirrored`` keeps the levers off for that reason): the same runs
+    unmirrored reach 107 to 151 and 161 to 318."""
     for seed in range(2):
         assert problems.anisotropy_under_random_selection(method, seed) < at_most
 

@@ -144,7 +144,7 @@ def test_from_a_t_threshold_on_random_returns_no_longer_shape_the_exploration_on
     """Returns that ignore the controllers (D = 60, 40 updates): on seed 7 the curvature over the
     path's joints comes out negative in the noise, a ratio below 0.9 that earns the path its whole
     share, and the exploration's largest eigenvalue ends 131 times its median (the memory alone:
-    28.5); counted from t = 2, 20.7 (seeds 0 to 7: at most 25.5, against 131)."""
+    28.5); counted from t = 2, 20.7 (10 seeds: at most 62.5, against 131)."""
     assert problems.anisotropy_under_random_selection("GrouPS", 7) > 100.0
     assert problems.anisotropy_under_random_selection("GrouPS", 7, evidence_t=2.0) < 30.0
 
