@@ -58,9 +58,6 @@ def wall_trace(job: tuple[str, str, float, int, int]) -> list[tuple[float, float
         """The walls' metric on controllers (D, p)."""
         return float(np.sum((a @ phi.T) * (walls @ (b @ phi.T))))
 
-    start_error = task.condition * inner(task.optimum, task.optimum) + float(
-        np.sum((task.optimum @ phi.T) * (span @ span.T @ (task.optimum @ phi.T)))
-    )
     opt = make_optimizer(
         method, task.features, task.groupings["true"], profile=profile, seed=seed,
         exploration_scale=task.exploration_scale, initial_variance=variance * task.exploration_scale,
@@ -81,8 +78,9 @@ def wall_trace(job: tuple[str, str, float, int, int]) -> list[tuple[float, float
         opt.tell(k, task.returns(k))
         shift = opt.mean - before
         pull = -inner(shift, offset) / wall_offset if wall_offset > 0.0 else float("nan")
-        after = opt.mean - task.optimum
-        rows.append((task.condition * inner(after, after) / start_error, pull, spread))
+        # the error of the mean's offset across the walls alone, in the task's own units
+        wall_error = task.relative_error((task.optimum + walls @ (opt.mean - task.optimum))[None])[0]
+        rows.append((float(wall_error), pull, spread))
     return rows
 
 

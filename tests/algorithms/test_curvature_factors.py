@@ -227,11 +227,11 @@ def test_an_unknown_flat_evidence_is_refused():
         GrouPSConfig(flat_evidence="assumed")
 
 
-@pytest.mark.parametrize("flat_evidence", ["kept", "earned"])
-def test_the_factors_search_is_the_same_in_any_units_of_the_controllers(flat_evidence):
+def test_the_factors_search_is_the_same_in_any_units_of_the_controllers_with_the_share_kept():
     """The fit runs in units of the constant curvature the sums show without U: with controllers
     in units 30 times smaller (the optimum and the start scaled to match) the means are the same
-    after every update, as with the moment estimate (`test_groups`)."""
-    settings = {"flat_evidence": flat_evidence}
-    unit = problems.scaled_quadratic_run(1.0, **settings)
-    np.testing.assert_allclose(problems.scaled_quadratic_run(0.03, **settings), unit, rtol=1e-6, atol=1e-8)
+    after every update. The default, whose share is earned, is checked so by `test_groups`."""
+    unit = problems.scaled_quadratic_run(1.0, flat_evidence="kept")
+    np.testing.assert_allclose(
+        problems.scaled_quadratic_run(0.03, flat_evidence="kept"), unit, rtol=1e-6, atol=1e-8
+    )

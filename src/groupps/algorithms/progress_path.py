@@ -125,10 +125,15 @@ class CurvatureEvidence:
         self.evidence = (1.0 - EVIDENCE_RATE) * self.evidence + EVIDENCE_RATE
 
     @property
+    def _solvable(self) -> bool:
+        """Whether the remembered normal equations determine the two curvatures."""
+        return not np.linalg.det(self.normal) <= 1e-12 * np.trace(self.normal) ** 2
+
+    @property
     def curvature_ratio(self) -> float | None:
         """h_path / h_rest from the remembered evidence; None while it cannot say (no evidence,
         or a curvature elsewhere that is not positive)."""
-        if np.linalg.det(self.normal) <= 1e-12 * np.trace(self.normal) ** 2:
+        if not self._solvable:
             return None
         h_path, h_rest = np.linalg.solve(self.normal, self.moment)
         return float(h_path / h_rest) if h_rest > 0.0 else None
@@ -140,7 +145,7 @@ class CurvatureEvidence:
         of freedom (`freedom` less the two curvatures'); infinite where the sums are fitted exactly,
         None while it cannot say. Under returns that carry no information it is of order one, and the
         ratio of two noises says nothing."""
-        if np.linalg.det(self.normal) <= 1e-12 * np.trace(self.normal) ** 2 or self.freedom <= 2.0:
+        if not self._solvable or self.freedom <= 2.0:
             return None
         inverse = np.linalg.inv(self.normal)
         h = inverse @ self.moment
